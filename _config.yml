@@ -1,0 +1,71 @@
+# Jupyter Book 1.x configuration of the acteach book.
+# Build: jupyter-book build . -W --keep-going   (the book lives in book/, the notebooks in notebooks/)
+
+title: "acteach: Advantage Actor-Critic, derived and reproduced"
+author: The acteach authors
+copyright: "2019, 2025"
+only_build_toc_files: true
+
+exclude_patterns:
+  - _build
+  - .venv
+  - README.md
+  - tests
+  - benchmarks
+  - scripts
+  - .github
+  - "**.ipynb_checkpoints"
+
+execute:
+  execute_notebooks: force
+  timeout: 1800
+
+parse:
+  myst_enable_extensions:
+    - amsmath
+    - dollarmath
+    - colon_fence
+    - deflist
+    - substitution
+    - linkify
+
+bibtex_bibfiles:
+  - book/references.bib
+
+launch_buttons:
+  notebook_interface: jupyterlab
+  binderhub_url: https://mybinder.org
+  colab_url: https://colab.research.google.com
+
+repository:
+  url: https://github.com/acteach/acteach
+  path_to_book: ""
+  branch: main
+
+html:
+  use_repository_button: true
+  use_issues_button: true
+  use_multitoc_numbering: true
+  home_page_in_navbar: true
+
+sphinx:
+  extra_extensions:
+    - sphinx_exercise
+    # Ships MathJax 3.2.2 and copies it to _build/html/_static/mathjax: the book renders equations offline.
+    - sphinx-mathjax-offline
+  # Merge the keys below into the configuration Jupyter Book derives from this file instead of replacing it
+  # (html_theme_options also carries the repository and launch-button settings above).
+  recursive_update: true
+  config:
+    nb_execution_raise_on_error: true
+    nb_merge_streams: true
+    bibtex_reference_style: author_year
+    html_show_copyright: false
+    mathjax_path: mathjax/tex-chtml.js
+    exercise_style: solution_follow_exercise
+    numfig: true
+    math_numfig: true
+    math_eqref_format: "({number})"
+    html_theme_options:
+      use_download_button: true
+      use_fullscreen_button: true

@@ -1,0 +1,267 @@
+"""Actor and critic networks, their gradients, and TensorFlow 1's Adam.
+
+Gradients are written out by hand (backpropagation through a few dense layers) rather than left to autograd:
+for networks this small, autograd's fixed cost per backward call is larger than the arithmetic, and online
+actor-critic calls it every few environment steps. The tests check every gradient here against autograd.
+
+All parameters of one agent live in one flat float32 vector laid out ``[actor head | trunk | critic head]``.
+The actor's optimiser owns the contiguous slice ``actor head + trunk``, the critic's owns ``trunk + critic head``,
+so a shared trunk is moved by both, each with its own Adam state, as in the 2019 code (reference section 2.2).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import Tensor
+
+from .specs import ExperimentSpec
+
+
+class Activation:
+    """A hidden-layer nonlinearity and its derivative, the latter expressed through the layer's output."""
+
+    def __init__(self, name: str, leaky_relu_slope: float = 0.2) -> None:
+        self.name = name
+        self.slope = leaky_relu_slope
+
+    def forward(self, z: Tensor) -> Tensor:
+        if self.name == "relu":
+            return torch.relu(z)
+        if self.name == "tanh":
+            return torch.tanh(z)
+        return torch.nn.functional.leaky_relu(z, self.slope)
+
+    def backward(self, d_out: Tensor, out: Tensor) -> Tensor:
+        if self.name == "relu":
+            return torch.ops.aten.threshold_backward(d_out, out, 0)
+        if self.name == "tanh":
+            return torch.ops.aten.tanh_backward(d_out, out)
+        return torch.ops.aten.leaky_relu_backward(d_out, out, self.slope, True)
+
+
+class MLP:
+    """Dense layers ``sizes[0] -> ... -> sizes[-1]`` on views of a flat parameter vector.
+
+    Hidden layers use ``activation``; the last layer is linear unless ``activate_output`` (a trunk whose output
+    feeds further layers).
+    """
+
+    def __init__(self, sizes: Sequence[int], activation: Activation, activate_output: bool,
+                 parameters: Tensor, gradients: Tensor) -> None:
+        self.sizes = tuple(sizes)
+        self.activation = activation
+        self.activate_output = activate_output
+        self.weights: list[Tensor] = []
+        self.biases: list[Tensor] = []
+        self.weight_grads: list[Tensor] = []
+        self.bias_grads: list[Tensor] = []
+        offset = 0
+        for fan_in, fan_out in zip(self.sizes[:-1], self.sizes[1:]):
+            for store, grads, shape in ((self.weights, self.weight_grads, (fan_in, fan_out)),
+                                        (self.biases, self.bias_grads, (fan_out,))):
+                count = math.prod(shape)
+                store.append(parameters[offset:offset + count].view(shape))
+                grads.append(gradients[offset:offset + count].view(shape))
+                offset += count
+        if offset != parameters.numel():
+            raise ValueError(f"MLP{self.sizes} needs {offset} parameters, got a slice of {parameters.numel()}")
+
+    @staticmethod
+    def parameter_count(sizes: Sequence[int]) -> int:
+        return sum(fan_in * fan_out + fan_out for fan_in, fan_out in zip(sizes[:-1], sizes[1:]))
+
+    def initialize(self, init: str, generator: torch.Generator) -> None:
+        """Glorot-uniform (TF1 ``dense`` default) or He-normal (truncated, TF1 ``he_normal``) kernels, zero biases."""
+        for weight, bias in zip(self.weights, self.biases):
+            fan_in, fan_out = weight.shape
+            if init == "glorot_uniform":
+                torch.nn.init.xavier_uniform_(weight, generator=generator)
+            else:
+                std = math.sqrt(2.0 / fan_in) / 0.87962566103423978  # TF's truncation correction
+                torch.nn.init.trunc_normal_(weight, 0.0, std, -2 * std, 2 * std, generator=generator)
+            bias.zero_()
+
+    def forward(self, x: Tensor) -> tuple[Tensor, list[Tensor]]:
+        """The output, and the inputs of every layer (what :meth:`backward` needs)."""
+        inputs = []
+        last = len(self.weights) - 1
+        for index, (weight, bias) in enumerate(zip(self.weights, self.biases)):
+            inputs.append(x)
+            x = torch.addmm(bias, x, weight)
+            if index < last or self.activate_output:
+                x = self.activation.forward(x)
+        inputs.append(x)
+        return x, inputs
+
+    def backward(self, inputs: list[Tensor], d_out: Tensor, need_input_grad: bool) -> Tensor | None:
+        """Write dLoss/dparameters into the gradient views; return dLoss/dinput when asked."""
+        d = d_out
+        last = len(self.weights) - 1
+        for index in range(last, -1, -1):
+            if index < last or self.activate_output:
+                d = self.activation.backward(d, inputs[index + 1])
+            torch.mm(inputs[index].t(), d, out=self.weight_grads[index])
+            torch.sum(d, 0, out=self.bias_grads[index])
+            if index > 0 or need_input_grad:
+                d = torch.mm(d, self.weights[index].t())
+        return d if need_input_grad else None
+
+
+class ActorCritic:
+    """The actor pi(a|s) (logits) and the critic V(s) of one agent, in one of three layouts.
+
+    * ``split``: two separate MLPs on the observation.
+    * ``shared``: one MLP whose output is the action logits; the value is a linear unit on those logits
+      (2019, ``value_head="logits"``) or on the last hidden layer (``value_head="hidden"``).
+    * ``shared_lower``: the first hidden layer is shared; actor and critic each have their own upper layers.
+    """
+
+    def __init__(self, spec: ExperimentSpec, observation_size: int, action_count: int, seed: int) -> None:
+        activation = Activation(spec.activation, spec.quirks.leaky_relu_slope)
+        hidden = list(spec.hidden)
+        # A trunk's output feeds further layers, so it is activated, except the shared network's 2019 trunk,
+        # whose output is the linear logits layer itself.
+        activate_trunk = True
+        if spec.network == "split":
+            trunk, actor, critic = None, [observation_size, *hidden, action_count], [observation_size, *hidden, 1]
+        elif spec.network == "shared_lower":
+            trunk = [observation_size, hidden[0]]
+            actor, critic = [hidden[0], *hidden[1:], action_count], [hidden[0], *hidden[1:], 1]
+        elif spec.quirks.value_head == "logits":
+            trunk, actor, critic = [observation_size, *hidden, action_count], None, [action_count, 1]
+            activate_trunk = False
+        else:
+            trunk, actor, critic = [observation_size, *hidden], [hidden[-1], action_count], [hidden[-1], 1]
+        counts = [MLP.parameter_count(sizes) if sizes else 0 for sizes in (actor, trunk, critic)]
+        self.parameters = torch.zeros(sum(counts))
+        self.gradients = torch.zeros(sum(counts))
+        bounds = [0, counts[0], counts[0] + counts[1], sum(counts)]
+        parts = [
+            MLP(sizes, activation, activate_output=activates, parameters=self.parameters[start:stop],
+                gradients=self.gradients[start:stop]) if sizes else None
+            for sizes, activates, start, stop in zip((actor, trunk, critic), (False, activate_trunk, False),
+                                                     bounds[:-1], bounds[1:])
+        ]
+        self.actor_head, self.trunk, self.critic_head = parts
+        generator = torch.Generator().manual_seed(seed)
+        for part in (self.trunk, self.actor_head, self.critic_head):
+            if part is not None:
+                part.initialize(spec.quirks.init, generator)
+        self.actor_slice = slice(0, bounds[2])
+        self.critic_slice = slice(bounds[1], bounds[3])
+
+    def _features(self, obs: Tensor) -> tuple[Tensor, list[Tensor] | None]:
+        return self.trunk.forward(obs) if self.trunk is not None else (obs, None)
+
+    def _trunk_backward(self, cache: list[Tensor] | None, d_features: Tensor) -> None:
+        if self.trunk is not None:
+            self.trunk.backward(cache, d_features, need_input_grad=False)
+
+    def _actor_forward(self, obs: Tensor) -> tuple[Tensor, list[Tensor] | None, list[Tensor] | None]:
+        features, trunk_cache = self._features(obs)
+        if self.actor_head is None:
+            return features, trunk_cache, None
+        logits, head_cache = self.actor_head.forward(features)
+        return logits, trunk_cache, head_cache
+
+    def logits(self, obs: Tensor) -> Tensor:
+        """Action logits, one row per observation; log pi(.|s) = log_softmax(logits)."""
+        return self._actor_forward(obs)[0]
+
+    def values(self, obs: Tensor) -> Tensor:
+        """V(s) for each row of ``obs``."""
+        features, _ = self._features(obs)
+        return self.critic_head.forward(features)[0].squeeze(1)
+
+    def policy_loss(self, obs: Tensor, actions: Tensor, advantages: Tensor) -> float:
+        """L_actor = -mean_t log pi(a_t|s_t) A_t, without its gradient."""
+        return _policy_loss(torch.log_softmax(self.logits(obs), 1), actions, advantages)
+
+    def policy_loss_backward(self, obs: Tensor, actions: Tensor, advantages: Tensor) -> float:
+        """L_actor = -mean_t log pi(a_t|s_t) A_t with A held constant; writes its gradient, returns its value.
+
+        With p = softmax(logits), dL/dlogits_t = (p_t - onehot(a_t)) A_t / n.
+        """
+        logits, trunk_cache, head_cache = self._actor_forward(obs)
+        log_probs = torch.log_softmax(logits, 1)
+        loss = _policy_loss(log_probs, actions, advantages)
+        weights = (advantages / actions.shape[0])[:, None]
+        d_logits = log_probs.exp_().mul_(weights).scatter_add_(1, actions[:, None], -weights)
+        if self.actor_head is not None:
+            d_features = self.actor_head.backward(head_cache, d_logits, need_input_grad=self.trunk is not None)
+        else:
+            d_features = d_logits
+        self._trunk_backward(trunk_cache, d_features)
+        return loss
+
+    def value_loss_backward(self, obs: Tensor, targets: Tensor) -> float:
+        """L_critic = mean_t (V(s_t) - y_t)^2 with the targets y held constant; writes its gradient."""
+        features, trunk_cache = self._features(obs)
+        values, head_cache = self.critic_head.forward(features)
+        errors = values.squeeze(1) - targets
+        count = targets.shape[0]
+        loss = torch.dot(errors, errors).item() / count
+        d_features = self.critic_head.backward(head_cache, (errors * (2.0 / count))[:, None],
+                                               need_input_grad=self.trunk is not None)
+        self._trunk_backward(trunk_cache, d_features)
+        return loss
+
+    def td_loss_backward(self, obs: Tensor, next_obs: Tensor, rewards: Tensor, bootstraps: Tensor,
+                         gamma: float, residual: bool) -> float:
+        """Two-input critic: L = mean_t (r_t + gamma V(s_{t+1}) - V(s_t))^2, both values from one forward pass.
+
+        ``residual`` differentiates through V(s_{t+1}) too (the 2019 OSTWO-H); otherwise V(s_{t+1}) is a constant.
+        """
+        count = obs.shape[0]
+        features, trunk_cache = self._features(torch.cat((obs, next_obs)))
+        values, head_cache = self.critic_head.forward(features)
+        values = values.squeeze(1)
+        scaled_next = gamma * bootstraps
+        errors = rewards + scaled_next * values[count:] - values[:count]
+        loss = torch.dot(errors, errors).item() / count
+        d_errors = errors * (2.0 / count)
+        d_next = d_errors * scaled_next if residual else torch.zeros_like(d_errors)
+        d_values = torch.cat((-d_errors, d_next))[:, None]
+        d_features = self.critic_head.backward(head_cache, d_values, need_input_grad=self.trunk is not None)
+        self._trunk_backward(trunk_cache, d_features)
+        return loss
+
+
+def _policy_loss(log_probs: Tensor, actions: Tensor, advantages: Tensor) -> float:
+    chosen = log_probs.gather(1, actions[:, None]).squeeze(1)
+    return -torch.dot(chosen, advantages).item() / actions.shape[0]
+
+
+class Adam:
+    """TensorFlow 1's Adam on a slice of the flat parameter vector.
+
+    TF1 adds epsilon to sqrt(v) *before* bias correction ("epsilon hat"): theta -= lr_t m / (sqrt(v) + eps)
+    with lr_t = lr sqrt(1 - beta2^t) / (1 - beta1^t).
+    """
+
+    def __init__(self, parameters: Tensor, gradients: Tensor, lr: float,
+                 beta1: float = 0.9, beta2: float = 0.999, epsilon: float = 1e-8) -> None:
+        self.parameters, self.gradients = parameters, gradients
+        self.lr, self.beta1, self.beta2, self.epsilon = lr, beta1, beta2, epsilon
+        self.m = torch.zeros_like(parameters)
+        self.v = torch.zeros_like(parameters)
+        self.steps = 0
+
+    def step(self) -> None:
+        self.steps += 1
+        lr_t = self.lr * math.sqrt(1.0 - self.beta2 ** self.steps) / (1.0 - self.beta1 ** self.steps)
+        g = self.gradients
+        self.m.mul_(self.beta1).add_(g, alpha=1.0 - self.beta1)
+        self.v.mul_(self.beta2).addcmul_(g, g, value=1.0 - self.beta2)
+        self.parameters.addcdiv_(self.m, self.v.sqrt().add_(self.epsilon), value=-lr_t)
+
+
+def actor_optimizer(net: ActorCritic, spec: ExperimentSpec) -> Adam:
+    return Adam(net.parameters[net.actor_slice], net.gradients[net.actor_slice], spec.actor_lr)
+
+
+def critic_optimizer(net: ActorCritic, spec: ExperimentSpec) -> Adam:
+    return Adam(net.parameters[net.critic_slice], net.gradients[net.critic_slice], spec.critic_lr)

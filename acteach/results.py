@@ -1,0 +1,188 @@
+"""What a run produces, how it is stored, and how the runs of an experiment are summarised.
+
+A run's metrics are the four the 2019 code logged once per epoch (reference section 7): the average return of
+the epoch's episodes, the actor loss and the critic loss before the epoch's update(s), and the cumulative
+number of environment steps. Summaries follow CartPole-v0's definition of solved: an average return of 195.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+from .specs import ExperimentSpec
+
+SOLVED = 195.0
+"""CartPole-v0's reward threshold."""
+
+FINAL_EPOCHS = 5
+"""A run's final return is the mean average return of its last 5 epochs."""
+
+
+@dataclass
+class RunResult:
+    """One run of one experiment with one seed."""
+
+    tag: str
+    spec_key: str
+    seed: int
+    average_return: list[float]
+    actor_loss: list[float]
+    critic_loss: list[float]
+    env_steps: list[int]
+    episode_returns: list[float]
+    diverged_at: int | None
+    """The epoch in which a loss became NaN or infinite (training stopped there), or None."""
+    parameter_hash: str
+    """SHA-256 of the final parameters' bytes."""
+    wall_seconds: float = field(default=0.0, compare=False)
+    """How long the run took; not part of :meth:`result_hash`."""
+
+    @staticmethod
+    def hash_parameters(parameters: np.ndarray) -> str:
+        return hashlib.sha256(np.ascontiguousarray(parameters).tobytes()).hexdigest()
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> RunResult:
+        names = {f.name for f in fields(cls)}
+        missing = names - set(data) - {"wall_seconds"}
+        if missing:
+            raise ValueError(f"run result lacks {', '.join(sorted(missing))}")
+        return cls(**{name: data[name] for name in names if name in data})
+
+    def result_hash(self) -> str:
+        """SHA-256 of everything the run computed (metrics bit for bit, final parameters), not of its timing."""
+        data = self.to_dict()
+        data.pop("wall_seconds")
+        for name in ("average_return", "actor_loss", "critic_loss", "episode_returns"):
+            data[name] = [float(value).hex() for value in data[name]]
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+    @property
+    def epochs(self) -> int:
+        return len(self.average_return)
+
+    def final_return(self) -> float:
+        """Mean average return over the last :data:`FINAL_EPOCHS` epochs (NaN for a run with no epoch)."""
+        tail = self.average_return[-FINAL_EPOCHS:]
+        return sum(tail) / len(tail) if tail else math.nan
+
+    def solved(self) -> bool:
+        """Success as the book counts it: the final return reaches 195 and the run did not diverge."""
+        return self.diverged_at is None and self.final_return() >= SOLVED
+
+    def epochs_to_solve(self) -> int | None:
+        """Number of epochs until an epoch's average return first reached 195 (1-based), or None."""
+        for epoch, value in enumerate(self.average_return, start=1):
+            if value >= SOLVED:
+                return epoch
+        return None
+
+
+@dataclass
+class ExperimentResults:
+    """All runs of one experiment, in seed order."""
+
+    spec: ExperimentSpec
+    runs: list[RunResult]
+
+    @property
+    def seeds(self) -> list[int]:
+        return [run.seed for run in self.runs]
+
+    def successes(self) -> int:
+        return sum(run.solved() for run in self.runs)
+
+    def success_interval(self, confidence: float = 0.95) -> tuple[float, float]:
+        """Wilson score interval for the success probability, from successes out of runs."""
+        return wilson_interval(self.successes(), len(self.runs), confidence)
+
+    def final_returns(self) -> np.ndarray:
+        return np.array([run.final_return() for run in self.runs])
+
+    def iqm(self, confidence: float = 0.95, resamples: int = 10_000, seed: int = 0) -> tuple[float, float, float]:
+        """Interquartile mean of the final returns over runs, with a percentile-bootstrap interval."""
+        return bootstrap_interval(self.final_returns(), interquartile_mean, confidence, resamples, seed)
+
+    def summary(self) -> dict:
+        """Plain-data summary: per-seed figures and the experiment's success count, interval and IQM."""
+        low, high = self.success_interval()
+        iqm, iqm_low, iqm_high = self.iqm()
+        return {
+            "tag": self.spec.tag,
+            "seeds": self.seeds,
+            "final_return": [round(run.final_return(), 1) for run in self.runs],
+            "epochs_to_195": [run.epochs_to_solve() for run in self.runs],
+            "diverged_at": [run.diverged_at for run in self.runs],
+            "successes": self.successes(),
+            "runs": len(self.runs),
+            "success_interval": (round(low, 2), round(high, 2)),
+            "iqm_final_return": (round(iqm, 1), round(iqm_low, 1), round(iqm_high, 1)),
+        }
+
+    def summary_text(self) -> str:
+        """The summary as the notebooks print it."""
+        info = self.summary()
+        lines = [f"{self.spec.tag}: {info['successes']}/{info['runs']} runs solved "
+                 f"(95% interval {info['success_interval'][0]:.2f}-{info['success_interval'][1]:.2f}); "
+                 f"IQM of final returns {info['iqm_final_return'][0]:.1f} "
+                 f"[{info['iqm_final_return'][1]:.1f}, {info['iqm_final_return'][2]:.1f}]"]
+        lines.append(f"  {'seed':>4}  {'final return':>12}  {'epochs to 195':>13}  {'solved':>6}")
+        for run in self.runs:
+            to_solve = run.epochs_to_solve()
+            status = "yes" if run.solved() else ("diverged" if run.diverged_at is not None else "no")
+            lines.append(f"  {run.seed:>4}  {run.final_return():>12.1f}  "
+                         f"{'-' if to_solve is None else to_solve:>13}  {status:>6}")
+        return "\n".join(lines)
+
+
+def interquartile_mean(values: np.ndarray) -> np.ndarray | float:
+    """Mean of the values left after dropping the lowest and highest quarter (rounded down), along the last axis."""
+    ordered = np.sort(np.asarray(values, dtype=float), axis=-1)
+    cut = ordered.shape[-1] // 4
+    kept = ordered[..., cut:ordered.shape[-1] - cut]
+    return kept.mean(axis=-1) if kept.ndim > 1 else float(kept.mean())
+
+
+def bootstrap_interval(values: np.ndarray, statistic, confidence: float = 0.95, resamples: int = 10_000,
+                       seed: int = 0) -> tuple[float, float, float]:
+    """The statistic, and a percentile-bootstrap interval from ``resamples`` resamples drawn with ``seed``.
+
+    ``statistic`` maps an array to a number along its last axis (as :func:`interquartile_mean` or ``np.mean``).
+    """
+    values = np.asarray(values, dtype=float)
+    draws = np.random.default_rng(seed).integers(0, len(values), size=(resamples, len(values)))
+    tail = (1.0 - confidence) / 2.0
+    low, high = np.quantile(statistic(values[draws], axis=-1) if statistic is np.mean
+                            else statistic(values[draws]), [tail, 1.0 - tail])
+    return float(statistic(values)), float(low), float(high)
+
+
+def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion."""
+    if trials == 0:
+        return 0.0, 1.0
+    z = _normal_quantile(0.5 + confidence / 2.0)
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _normal_quantile(probability: float) -> float:
+    """Inverse of the standard normal CDF, by bisection on math.erf (exact enough for interval widths)."""
+    low, high = -10.0, 10.0
+    for _ in range(100):
+        middle = (low + high) / 2.0
+        if 0.5 * (1.0 + math.erf(middle / math.sqrt(2.0))) < probability:
+            low = middle
+        else:
+            high = middle
+    return (low + high) / 2.0

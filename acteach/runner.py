@@ -1,0 +1,189 @@
+"""Run experiments: several seeds at once on every core, with an on-disk cache of finished runs.
+
+Each run trains in a worker process whose environment pins the CPU math path (see :mod:`acteach.cpu`), so a
+run is the same bit for bit whichever process, machine or neighbour it has. Finished runs are written to the
+cache one by one, atomically, as plain JSON: a run killed midway loses only the seeds that had not finished,
+and a notebook re-run or a second notebook reuses what is there.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import hashlib
+import json
+import multiprocessing
+import os
+import queue
+import threading
+import warnings
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from . import cpu
+from .results import ExperimentResults, RunResult
+from .specs import ExperimentSpec
+
+FORMAT = "acteach-run/1"
+_TRAINING_MODULES = ("specs.py", "returns.py", "networks.py", "algorithms.py", "envs.py", "results.py", "cpu.py")
+
+
+def code_version() -> str:
+    """Hash of the code that determines a run's numbers, and of the versions of the libraries it uses."""
+    import gymnasium
+    import numpy
+    import torch
+
+    digest = hashlib.sha256()
+    package = Path(__file__).parent
+    for name in _TRAINING_MODULES:
+        digest.update((package / name).read_bytes())
+    digest.update(f"{torch.__version__} {numpy.__version__} {gymnasium.__version__}".encode())
+    digest.update(json.dumps(cpu.PINNED_ENVIRONMENT, sort_keys=True).encode())
+    return digest.hexdigest()[:12]
+
+
+def cache_dir() -> Path:
+    """``$ACTEACH_CACHE``, else ``$XDG_CACHE_HOME/acteach``, else ``~/.cache/acteach``."""
+    if os.environ.get("ACTEACH_CACHE"):
+        return Path(os.environ["ACTEACH_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "acteach"
+
+
+def cache_path(spec: ExperimentSpec, seed: int, directory: Path | None = None) -> Path:
+    directory = cache_dir() if directory is None else directory
+    return directory / spec.tag / f"{spec.key()}-seed{seed}-{code_version()}.json"
+
+
+def load_cached(spec: ExperimentSpec, seed: int, directory: Path | None = None) -> RunResult | None:
+    """The cached run, or None when there is none; a corrupted file is reported, removed and recomputed."""
+    path = cache_path(spec, seed, directory)
+    if not path.exists():
+        return None
+    try:
+        record = json.loads(path.read_text())
+        if record.get("format") != FORMAT:
+            raise ValueError(f"format is {record.get('format')!r}, expected {FORMAT!r}")
+        if record.get("checksum") != _checksum(record.get("result")):
+            raise ValueError("checksum does not match its contents")
+        result = RunResult.from_dict(record["result"])
+    except (ValueError, TypeError, KeyError, AttributeError) as error:
+        warnings.warn(f"cache file {path} is corrupted ({error}); recomputing {spec.tag} seed {seed}",
+                      RuntimeWarning, stacklevel=3)
+        path.unlink(missing_ok=True)
+        return None
+    return result
+
+
+def store(spec: ExperimentSpec, result: RunResult, directory: Path | None = None) -> Path:
+    """Write one run to the cache atomically (a temporary file renamed into place)."""
+    path = cache_path(spec, result.seed, directory)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = result.to_dict()
+    record = {"format": FORMAT, "spec": spec.to_dict(), "seed": result.seed, "code_version": code_version(),
+              "result": payload, "checksum": _checksum(payload)}
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    temporary.write_text(json.dumps(record))
+    os.replace(temporary, path)
+    return path
+
+
+def _checksum(payload: object) -> str:
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def run(spec: ExperimentSpec, seeds: Iterable[int] = range(5), *, use_cache: bool = True,
+        workers: int | None = None, progress: bool | None = None) -> ExperimentResults:
+    """Train ``spec`` once per seed (or load the runs from the cache) and return them in seed order."""
+    return run_many([spec], seeds, use_cache=use_cache, workers=workers, progress=progress)[spec.tag]
+
+
+def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = range(5), *, use_cache: bool = True,
+             workers: int | None = None, progress: bool | None = None) -> dict[str, ExperimentResults]:
+    """:func:`run` for several experiments at once, sharing the workers and one progress bar."""
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("seeds must name at least one seed")
+    for seed in seeds:
+        if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+            raise ValueError(f"seeds must be non-negative integers, got {seed!r}")
+    if len({spec.tag for spec in specs}) != len(specs):
+        raise ValueError("specs must have distinct tags")
+    found: dict[tuple[str, int], RunResult] = {}
+    todo: list[tuple[ExperimentSpec, int]] = []
+    for spec in specs:
+        for seed in seeds:
+            cached = load_cached(spec, seed) if use_cache else None
+            if cached is None:
+                todo.append((spec, seed))
+            else:
+                found[spec.tag, seed] = cached
+    if todo:
+        for spec, result in _train_all(todo, workers, progress):
+            found[spec.tag, result.seed] = result
+            if use_cache:
+                store(spec, result)
+    return {spec.tag: ExperimentResults(spec, [found[spec.tag, seed] for seed in seeds]) for spec in specs}
+
+
+def _train_all(todo: list[tuple[ExperimentSpec, int]], workers: int | None, progress: bool | None):
+    """Yield (spec, result) as runs finish, longest expected runs first, in pinned worker processes."""
+    from .progress import progress_bar
+
+    todo = sorted(todo, key=lambda item: -_expected_cost(item[0]))
+    workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+    context = multiprocessing.get_context("spawn")
+    epochs_done = context.Queue()
+    bar = progress_bar(total=sum(spec.max_epoch for spec, _ in todo), enabled=progress,
+                       desc=", ".join(dict.fromkeys(spec.tag for spec, _ in todo)), unit="epoch")
+    stop = threading.Event()
+    listener = threading.Thread(target=_forward_progress, args=(epochs_done, bar, stop), daemon=True)
+    listener.start()
+    try:
+        with cpu.pinned_environment(), concurrent.futures.ProcessPoolExecutor(
+                workers, mp_context=context, initializer=_start_worker, initargs=(epochs_done,)) as pool:
+            futures = {pool.submit(_train_in_worker, spec, seed): spec for spec, seed in todo}
+            failure = None
+            for future in concurrent.futures.as_completed(futures):
+                try:
+                    spec, result = futures[future], future.result()
+                    bar.update(spec.max_epoch - result.epochs)  # a diverged run stops early
+                    yield spec, result
+                except Exception as error:  # keep the other seeds; report the first failure at the end
+                    failure = failure or error
+            if failure is not None:
+                raise failure
+    finally:
+        stop.set()
+        listener.join()
+        bar.close()
+
+
+def _expected_cost(spec: ExperimentSpec) -> float:
+    """A rough number of environment steps, to start the longest runs first."""
+    if spec.algorithm == "batch":
+        return spec.max_epoch * spec.batch_size * (1 + spec.critic_steps / 40)
+    return spec.max_epoch * spec.stage_size * 150.0 * (1 + spec.critic_steps / spec.batch_size)
+
+
+_worker_queue = None
+
+
+def _start_worker(epochs_done) -> None:
+    global _worker_queue
+    _worker_queue = epochs_done
+    cpu.check_pinned()
+
+
+def _train_in_worker(spec: ExperimentSpec, seed: int) -> RunResult:
+    from .algorithms import train
+
+    return train(spec, seed, on_epoch=_worker_queue.put)
+
+
+def _forward_progress(epochs_done, bar, stop: threading.Event) -> None:
+    while not stop.is_set():
+        try:
+            bar.update(epochs_done.get(timeout=0.1))
+        except queue.Empty:
+            continue

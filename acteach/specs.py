@@ -1,0 +1,365 @@
+"""Experiment specifications: the essay's eight CartPole-v0 experiments as immutable, validated values.
+
+A spec says everything that determines a run except the seed. Hyperparameters are the ones the 2019 runs
+recorded in their ``config.txt`` files; the essay prints the same numbers. The 2019 code's behaviours that a
+careful reimplementation might "fix" are collected in :class:`Quirks`, whose defaults reproduce the 2019 runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from typing import Literal
+
+Algorithm = Literal["batch", "online"]
+Network = Literal["split", "shared", "shared_lower"]
+Target = Literal["monte_carlo", "bootstrap", "two_input"]
+Activation = Literal["relu", "tanh", "leaky_relu"]
+
+ALGORITHMS = ("batch", "online")
+NETWORKS = ("split", "shared", "shared_lower")
+TARGETS = ("monte_carlo", "bootstrap", "two_input")
+ACTIVATIONS = ("relu", "tanh", "leaky_relu")
+TERMINALS = ("done", "terminated", "never")
+UPDATE_ORDERS = ("actor_first", "critic_first")
+VALUE_HEADS = ("logits", "hidden")
+INITS = ("glorot_uniform", "he_normal")
+
+
+@dataclass(frozen=True)
+class Quirks:
+    """Behaviours of the 2019 code that are choices, some of them bugs (reference section 8).
+
+    Every default is the 2019 value, so a spec reproduces the published runs; each field names the corrected
+    value, which later chapters switch on one at a time.
+    """
+
+    zero_bootstrap_at_chunk_end: bool = True
+    """Online bootstrap agents (section 4.2, quirk 1): the last transition of every chunk bootstraps from 0, even
+    when the chunk ends mid-episode because it reached ``batch_size`` transitions. Corrected: ``False``, the chunk's
+    last transition bootstraps from V(s') unless the episode ended there."""
+
+    terminal: Literal["done", "terminated", "never"] = "done"
+    """What stops bootstrapping (quirks 2 and 3). ``"done"``: a pole fall *and* the 200-step time limit, as the
+    batch and online agents did. ``"never"``: V(s') is used even after a fall, as the two-input agent did.
+    Corrected: ``"terminated"``, gymnasium's distinction: only a real termination has value 0."""
+
+    residual_gradient: bool = False
+    """Two-input critic only (quirk 3): the critic loss (r + gamma V(s') - V(s))^2 is differentiated through
+    V(s') as well (a residual-gradient TD loss). The 2019 OSTWO-H did this; the semi-gradient ``False`` is the
+    textbook choice."""
+
+    update_order: Literal["actor_first", "critic_first"] = "actor_first"
+    """Quirks 3 and 7: the batch and online agents step the actor with the pre-update critic, then fit the
+    critic; the two-input agent fits the critic first and the actor then uses the updated critic."""
+
+    value_head: Literal["logits", "hidden"] = "logits"
+    """Shared network only (quirk 4): the value is a linear unit on the two action logits, so the critic loss
+    moves the policy's logits layer. Corrected: ``"hidden"``, the value head sits on the last hidden layer."""
+
+    cut_last_episode: bool = True
+    """Batch agent only (quirk 5): episodes run to their end, their targets are computed on the whole episode,
+    then the last one is cut so that the batch holds exactly ``batch_size`` transitions. Corrected: ``False``,
+    the batch keeps every transition of every episode it started."""
+
+    refresh_targets: bool = False
+    """Bootstrap targets only (quirk 6): the targets r + gamma V(s') are computed once and kept fixed over the
+    ``critic_steps`` critic updates. ``True`` recomputes them with the current critic before every step."""
+
+    normalize_advantage: bool = False
+    """Quirk 8: the advantage is used as it is. ``True`` standardises it over the (mini)batch."""
+
+    leaky_relu_slope: float = 0.2
+    """Quirk 9: TensorFlow's default negative slope; PyTorch's default is 0.01."""
+
+    init: Literal["glorot_uniform", "he_normal"] = "glorot_uniform"
+    """Quirk 9: kernel initialisation at run time (Glorot-uniform, zero bias). The 2019 repository's later HEAD
+    uses He-normal, which did not produce the published runs."""
+
+    def validate(self) -> None:
+        _require_choice("quirks.terminal", self.terminal, TERMINALS)
+        _require_choice("quirks.update_order", self.update_order, UPDATE_ORDERS)
+        _require_choice("quirks.value_head", self.value_head, VALUE_HEADS)
+        _require_choice("quirks.init", self.init, INITS)
+        for name in ("zero_bootstrap_at_chunk_end", "residual_gradient", "cut_last_episode",
+                     "refresh_targets", "normalize_advantage"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"quirks.{name} must be a bool, got {getattr(self, name)!r}")
+        if not 0.0 < self.leaky_relu_slope < 1.0:
+            raise ValueError(f"quirks.leaky_relu_slope must be in (0, 1), got {self.leaky_relu_slope!r}")
+
+
+TWO_INPUT_2019 = Quirks(terminal="never", residual_gradient=True, update_order="critic_first")
+"""The two-input agent's own 2019 behaviour (reference section 5): no terminal mask, residual gradient,
+critic before actor."""
+
+CORRECTED = Quirks(zero_bootstrap_at_chunk_end=False, terminal="terminated", residual_gradient=False,
+                   update_order="actor_first", value_head="hidden", cut_last_episode=False)
+"""Every bug fixed, every design choice of the 2019 code kept (fixed targets, actor first, no normalisation)."""
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """One experiment: everything that determines a run except its seed.
+
+    Field names follow the essay's printouts; the 2019 names are given where they differ.
+    """
+
+    tag: str
+    """The experiment's name in the essay, e.g. ``"BMCSP-A"``."""
+
+    title: str
+    """One line saying what the experiment is."""
+
+    algorithm: Algorithm
+    """``"batch"`` (essay Algorithm 1: collect, then learn) or ``"online"`` (Algorithm 2: learn while acting)."""
+
+    network: Network
+    """``"split"`` actor and critic, one ``"shared"`` network, or ``"shared_lower"``: split heads on a shared
+    first hidden layer."""
+
+    target: Target
+    """Critic target: ``"monte_carlo"`` reward-to-go, ``"bootstrap"`` r + gamma V(s') computed from stored
+    values, or ``"two_input"``: the critic is evaluated on s and s' inside one computation."""
+
+    gamma: float
+    """Discount factor (2019: ``discout_factor``)."""
+
+    batch_size: int
+    """Batch: exact number of transitions per epoch. Online: chunk size, the number of steps between updates
+    (2019: ``batch_size_in_ts``)."""
+
+    max_epoch: int
+    """Batch: number of collect-and-learn cycles. Online: number of stages of ``stage_size`` episodes."""
+
+    actor_lr: float
+    """Adam learning rate of the actor (2019: ``learning_rate``)."""
+
+    critic_lr: float
+    """Adam learning rate of the critic (2019: ``critic_learning_rate``)."""
+
+    critic_steps: int
+    """Critic updates per actor update, on the same data with fixed targets (2019: ``critique_loop_len``)."""
+
+    hidden: tuple[int, ...]
+    """Hidden layer sizes, the same for actor and critic (2019: ``theta_nn_h_layer_topo``)."""
+
+    activation: Activation
+    """Hidden-layer activation: ``"relu"``, ``"tanh"`` or ``"leaky_relu"``."""
+
+    discounted: bool = True
+    """Monte-Carlo target only: discounted (True) or plain (False) reward-to-go (2019:
+    ``discounted_reward_to_go``)."""
+
+    stage_size: int = 50
+    """Online only: episodes per epoch, a logging unit (2019: ``stage_size_in_trj``)."""
+
+    observation: str = ""
+    """What the essay observed for this experiment, in its own words."""
+
+    note: str = ""
+    """Anything a reader should know about where these values come from."""
+
+    quirks: Quirks = field(default_factory=Quirks)
+    """The 2019 behaviours reproduced by this spec; see :class:`Quirks`."""
+
+    env_id: str = "CartPole-v0"
+    """Gymnasium environment: CartPole with a 200-step limit, solved at an average return of 195."""
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first field whose value cannot describe a run."""
+        if not isinstance(self.tag, str) or not self.tag.strip():
+            raise ValueError(f"tag must be a non-empty string, got {self.tag!r}")
+        _require_choice("algorithm", self.algorithm, ALGORITHMS)
+        _require_choice("network", self.network, NETWORKS)
+        _require_choice("target", self.target, TARGETS)
+        _require_choice("activation", self.activation, ACTIVATIONS)
+        if not _is_real(self.gamma) or not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1], got {self.gamma!r}")
+        for name in ("batch_size", "max_epoch", "critic_steps", "stage_size"):
+            value = getattr(self, name)
+            if not _is_int(value) or value <= 0:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        for name in ("actor_lr", "critic_lr"):
+            value = getattr(self, name)
+            if not _is_real(value) or not 0.0 < value < float("inf"):
+                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+        if not isinstance(self.hidden, tuple) or not self.hidden:
+            raise ValueError(f"hidden must be a non-empty tuple of layer sizes, got {self.hidden!r}")
+        if not all(_is_int(size) and size > 0 for size in self.hidden):
+            raise ValueError(f"hidden must hold positive integers, got {self.hidden!r}")
+        if not isinstance(self.discounted, bool):
+            raise ValueError(f"discounted must be a bool, got {self.discounted!r}")
+        if not isinstance(self.quirks, Quirks):
+            raise ValueError(f"quirks must be a Quirks, got {type(self.quirks).__name__}")
+        self.quirks.validate()
+        if self.algorithm == "online" and self.target == "monte_carlo":
+            raise ValueError("target 'monte_carlo' needs whole episodes: it is only available with algorithm 'batch'")
+        if self.quirks.residual_gradient and self.target != "two_input":
+            raise ValueError("quirks.residual_gradient needs target 'two_input': only that critic sees V(s') "
+                             "inside its loss")
+        if self.env_id not in ("CartPole-v0", "CartPole-v1"):
+            raise ValueError(f"env_id must be 'CartPole-v0' or 'CartPole-v1', got {self.env_id!r}")
+
+    def replace(self, **changes: object) -> ExperimentSpec:
+        """A copy with some fields changed (validated like any spec). ``quirks`` may be a dict of changes."""
+        quirk_changes = changes.pop("quirks", None)
+        if isinstance(quirk_changes, dict):
+            changes["quirks"] = dataclasses.replace(self.quirks, **quirk_changes)
+        elif quirk_changes is not None:
+            changes["quirks"] = quirk_changes
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Plain data, as stored beside every result."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ExperimentSpec:
+        data = dict(data)
+        data["hidden"] = tuple(data["hidden"])
+        data["quirks"] = Quirks(**data["quirks"])
+        return cls(**data)
+
+    def learning_fields(self) -> dict:
+        """The fields that change what is computed (not the tag, title or prose)."""
+        data = self.to_dict()
+        for name in ("tag", "title", "observation", "note"):
+            data.pop(name)
+        return data
+
+    def key(self) -> str:
+        """A short hash of :meth:`learning_fields`: two specs that train identically share a key."""
+        text = json.dumps(self.learning_fields(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _require_choice(name: str, value: object, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}; got {value!r}")
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and value == value
+
+
+_SPECS = (
+    ExperimentSpec(
+        tag="BMCSP-A",
+        title="Batch, split network, discounted Monte-Carlo target",
+        algorithm="batch", network="split", target="monte_carlo", discounted=True,
+        gamma=0.99, batch_size=4000, max_epoch=30, actor_lr=1e-2, critic_lr=1e-2, critic_steps=80,
+        hidden=(32, 32), activation="relu",
+        observation="Design with the fastest convergence. Also the most stable design once it has converged.",
+        note="The 2019 run folder is named BMCSPL-A.",
+    ),
+    ExperimentSpec(
+        tag="BMCSPN-NoD-A",
+        title="Batch, split network, undiscounted Monte-Carlo target",
+        algorithm="batch", network="split", target="monte_carlo", discounted=False,
+        gamma=0.99, batch_size=4000, max_epoch=30, actor_lr=1e-2, critic_lr=1e-2, critic_steps=80,
+        hidden=(32, 32), activation="relu",
+        observation="The actor loss has more variance than the actor loss of the discounted version.",
+        note=("The essay's printout says 'Discounted reward to go: True', a copy of BMCSP-A's: the 2019 run "
+              "edited the dict to discounted_reward_to_go=False (reference sections 8.12, 9.3), which is what "
+              "makes it undiscounted. gamma=0.99 is recorded but unused. The 2019 run folder is BMCSPL-NoD-A."),
+    ),
+    ExperimentSpec(
+        tag="BBSPL-A",
+        title="Batch, split network, bootstrap target",
+        algorithm="batch", network="split", target="bootstrap",
+        gamma=0.9999, batch_size=3000, max_epoch=50, actor_lr=1e-2, critic_lr=1e-3, critic_steps=120,
+        hidden=(16, 32, 64), activation="relu",
+        observation=("Less stable than the Monte-Carlo target design. Both actor and critic losses have a lot "
+                     "less variance than with the Monte-Carlo target."),
+    ),
+    ExperimentSpec(
+        tag="BSHA-A",
+        title="Batch, shared network, small batch, bootstrap target",
+        algorithm="batch", network="shared", target="bootstrap",
+        gamma=0.999, batch_size=200, max_epoch=400, actor_lr=1e-3, critic_lr=1e-4, critic_steps=100,
+        hidden=(60, 60), activation="leaky_relu",
+        observation=("Fails to learn 4 times out of 5. Works only on tiny batches (about one trajectory), "
+                     "with small hidden layers and a small learning rate; extremely sensitive to "
+                     "hyperparameters."),
+    ),
+    ExperimentSpec(
+        tag="OSPL-A",
+        title="Online, split network (32, 32), bootstrap target",
+        algorithm="online", network="split", target="bootstrap",
+        gamma=0.999, batch_size=8, max_epoch=45, actor_lr=1e-4, critic_lr=5e-4, critic_steps=1,
+        hidden=(32, 32), activation="relu",
+        observation=("Difficult to stabilise; very sensitive to the learning rates, discount factor, critic "
+                     "loop length and chunk size."),
+    ),
+    ExperimentSpec(
+        tag="OSPL3L-A",
+        title="Online, split network (16, 32, 256), bootstrap target",
+        algorithm="online", network="split", target="bootstrap",
+        gamma=0.999, batch_size=20, max_epoch=45, actor_lr=5e-5, critic_lr=5e-4, critic_steps=1,
+        hidden=(16, 32, 256), activation="relu",
+        observation=("Difficult to stabilise; very sensitive to the learning rates, discount factor, critic "
+                     "loop length and chunk size."),
+    ),
+    ExperimentSpec(
+        tag="OSHA-A",
+        title="Online, shared network (32, 64, 256), bootstrap target",
+        algorithm="online", network="shared", target="bootstrap",
+        gamma=0.95, batch_size=10, max_epoch=45, actor_lr=3e-4, critic_lr=3e-4, critic_steps=2,
+        hidden=(32, 64, 256), activation="tanh",
+        observation="Larger hidden layers work better with a shared network. Fails to learn 2 times out of 5.",
+        note="The 2019 parameter-set name says nn16-32-256; the topology that ran is (32, 64, 256).",
+    ),
+    ExperimentSpec(
+        tag="OSTWO-H",
+        title="Online, split network with a two-input critic (16, 32, 32)",
+        algorithm="online", network="split", target="two_input",
+        gamma=0.999, batch_size=5, max_epoch=25, actor_lr=1e-4, critic_lr=5e-4, critic_steps=1,
+        hidden=(16, 32, 32), activation="relu", quirks=TWO_INPUT_2019,
+        observation="(The essay reports no observation for this experiment.)",
+        note=("The essay calls it a split network with a shared lower layer; the 2019 code has no shared layer: "
+              "one critic is evaluated on s and s' (reference section 2.3). OSTWO-H-SL is the design as "
+              "described."),
+    ),
+)
+
+SPECS: dict[str, ExperimentSpec] = {spec.tag: spec for spec in _SPECS}
+"""The essay's eight experiments, in the essay's order."""
+
+VARIANTS: dict[str, ExperimentSpec] = {
+    "OSTWO-H-SL": SPECS["OSTWO-H"].replace(
+        tag="OSTWO-H-SL",
+        title="Online, split network with a shared lower layer (16 | 32, 32), two-input critic",
+        network="shared_lower",
+        observation="",
+        note=("OSTWO-H as the essay describes it: actor and critic heads (32, 32) on one shared first layer "
+              "of 16 units; everything else as OSTWO-H ran."),
+    ),
+}
+"""Designs beyond the eight published runs that the book also runs."""
+
+ALIASES: dict[str, str] = {"BMCSPL-A": "BMCSP-A", "BMCSPL-NoD-A": "BMCSPN-NoD-A"}
+"""The 2019 run-folder names of the two Monte-Carlo experiments."""
+
+
+def get_spec(tag: str) -> ExperimentSpec:
+    """The spec with this tag (or 2019 alias); ``KeyError`` listing the valid tags otherwise."""
+    name = ALIASES.get(tag, tag)
+    if name in SPECS:
+        return SPECS[name]
+    if name in VARIANTS:
+        return VARIANTS[name]
+    raise KeyError(f"unknown experiment tag {tag!r}; valid tags: {', '.join(valid_tags())}")
+
+
+def valid_tags() -> list[str]:
+    return [*SPECS, *VARIANTS, *ALIASES]
