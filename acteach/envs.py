@@ -12,16 +12,16 @@ import warnings
 import gymnasium as gym
 import numpy as np
 
-# CartPole-v0 is the environment of the essay; gymnasium still ships it and warns once per process that v1
-# exists. The warning says nothing about our results and would differ between the first and later runs.
-warnings.filterwarnings("ignore", message=r".*The environment CartPole-v0 is out of date")
-
 NETWORK_STREAM, EPISODE_STREAM = 0, 1
 
 
 def make_env(env_id: str) -> gym.Env:
     """A gymnasium environment with its registered time limit (200 steps for CartPole-v0)."""
-    return gym.make(env_id)
+    with warnings.catch_warnings():
+        # CartPole-v0 is the essay's environment; gymnasium still ships it and warns, once per process, that
+        # v1 exists. The warning says nothing about our results, and would appear only in a process's first run.
+        warnings.filterwarnings("ignore", message=r".*The environment CartPole-v0 is out of date")
+        return gym.make(env_id)
 
 
 def network_seed(seed: int) -> int:

@@ -1,0 +1,213 @@
+import math
+
+import pytest
+import torch
+
+from acteach.networks import MLP, ActorCritic, Adam
+from acteach.specs import get_spec
+
+LAYOUTS = {
+    "split": get_spec("OSPL-A"),
+    "shared (2019: value head on logits)": get_spec("OSHA-A"),
+    "shared (value head on hidden layer)": get_spec("OSHA-A").replace(quirks={"value_head": "hidden"}),
+    "shared_lower": get_spec("OSTWO-H-SL"),
+    "shared leaky relu": get_spec("BSHA-A"),
+}
+
+
+def twin_with_autograd(net: ActorCritic) -> tuple[ActorCritic, torch.Tensor]:
+    """The same network on a copy of its parameters that autograd tracks."""
+    theta = net.parameters.detach().clone().requires_grad_(True)
+    twin = object.__new__(ActorCritic)
+    for name in ("actor_head", "trunk", "critic_head"):
+        part = getattr(net, name)
+        if part is None:
+            setattr(twin, name, None)
+            continue
+        start = part.weights[0].storage_offset()
+        count = MLP.parameter_count(part.sizes)
+        setattr(twin, name, MLP(part.sizes, part.activation, part.activate_output, theta[start:start + count],
+                                torch.zeros(count)))
+    return twin, theta
+
+
+def batch(net, count=7, seed=0):
+    generator = torch.Generator().manual_seed(seed)
+    obs = torch.randn(count, 4, generator=generator)
+    next_obs = torch.randn(count, 4, generator=generator)
+    actions = torch.randint(0, 2, (count,), generator=generator)
+    advantages = torch.randn(count, generator=generator)
+    targets = torch.randn(count, generator=generator) * 5
+    rewards = torch.ones(count)
+    bootstraps = (torch.rand(count, generator=generator) > 0.3).float()
+    return obs, next_obs, actions, advantages, targets, rewards, bootstraps
+
+
+def region(net, name):
+    part = getattr(net, name)
+    if part is None:
+        return slice(0, 0)
+    start = part.weights[0].storage_offset()
+    return slice(start, start + MLP.parameter_count(part.sizes))
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_policy_gradient_matches_autograd_and_reaches_only_the_actor(layout):
+    net = ActorCritic(LAYOUTS[layout], 4, 2, seed=1)
+    obs, _, actions, advantages, *_ = batch(net)
+    twin, theta = twin_with_autograd(net)
+    reference = -(torch.log_softmax(twin.logits(obs), 1).gather(1, actions[:, None]).squeeze(1) * advantages).mean()
+    expected, = torch.autograd.grad(reference, theta)
+    net.gradients.zero_()
+    loss = net.policy_loss_backward(obs, actions, advantages)
+    assert loss == pytest.approx(reference.item(), rel=1e-5)
+    torch.testing.assert_close(net.gradients, expected, rtol=1e-5, atol=1e-6)
+    assert net.gradients[region(net, "critic_head")].eq(0).all()
+    assert net.gradients[net.actor_slice].abs().sum() > 0
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_value_gradient_matches_autograd_and_reaches_only_the_critic(layout):
+    net = ActorCritic(LAYOUTS[layout], 4, 2, seed=2)
+    obs, _, _, _, targets, *_ = batch(net)
+    twin, theta = twin_with_autograd(net)
+    reference = ((twin.values(obs) - targets) ** 2).mean()
+    expected, = torch.autograd.grad(reference, theta)
+    net.gradients.zero_()
+    loss = net.value_loss_backward(obs, targets)
+    assert loss == pytest.approx(reference.item(), rel=1e-5)
+    torch.testing.assert_close(net.gradients, expected, rtol=1e-5, atol=1e-6)
+    assert net.gradients[region(net, "actor_head")].eq(0).all()
+
+
+@pytest.mark.parametrize("residual", [True, False])
+@pytest.mark.parametrize("layout", ["split", "shared_lower"])
+def test_two_input_gradient_matches_autograd(layout, residual):
+    spec = LAYOUTS[layout].replace(target="two_input")
+    net = ActorCritic(spec, 4, 2, seed=3)
+    obs, next_obs, _, _, _, rewards, bootstraps = batch(net)
+    twin, theta = twin_with_autograd(net)
+    next_values = twin.values(next_obs)
+    if not residual:
+        next_values = next_values.detach()
+    reference = ((rewards + 0.99 * bootstraps * next_values - twin.values(obs)) ** 2).mean()
+    expected, = torch.autograd.grad(reference, theta)
+    net.gradients.zero_()
+    loss = net.td_loss_backward(obs, next_obs, rewards, bootstraps, 0.99, residual=residual)
+    assert loss == pytest.approx(reference.item(), rel=1e-5)
+    torch.testing.assert_close(net.gradients, expected, rtol=1e-5, atol=1e-6)
+
+
+def test_residual_gradient_differs_from_semi_gradient():
+    net = ActorCritic(get_spec("OSTWO-H"), 4, 2, seed=3)
+    obs, next_obs, _, _, _, rewards, bootstraps = batch(net)
+    net.td_loss_backward(obs, next_obs, rewards, bootstraps, 0.99, residual=True)
+    residual = net.gradients.clone()
+    net.td_loss_backward(obs, next_obs, rewards, bootstraps, 0.99, residual=False)
+    assert not torch.allclose(residual[net.critic_slice], net.gradients[net.critic_slice])
+
+
+def test_split_network_shares_nothing():
+    net = ActorCritic(get_spec("OSPL-A"), 4, 2, seed=0)
+    assert net.trunk is None
+    assert net.actor_slice.stop == net.critic_slice.start
+    assert net.actor_head.sizes == (4, 32, 32, 2) and net.critic_head.sizes == (4, 32, 32, 1)
+
+
+def test_shared_network_value_head_sits_on_the_logits():
+    net = ActorCritic(get_spec("OSHA-A"), 4, 2, seed=0)
+    assert net.actor_head is None
+    assert net.trunk.sizes == (4, 32, 64, 256, 2) and not net.trunk.activate_output
+    assert net.critic_head.sizes == (2, 1)
+    trunk = region(net, "trunk")
+    # both optimisers own the whole trunk, logits layer included
+    assert (net.actor_slice.start, net.actor_slice.stop) == (trunk.start, trunk.stop)
+    assert net.critic_slice.start == trunk.start and net.critic_slice.stop == net.parameters.numel()
+
+
+def test_shared_lower_network_shares_exactly_its_first_layer():
+    net = ActorCritic(get_spec("OSTWO-H-SL"), 4, 2, seed=0)
+    assert net.trunk.sizes == (4, 16) and net.trunk.activate_output
+    assert net.actor_head.sizes == (16, 32, 32, 2) and net.critic_head.sizes == (16, 32, 32, 1)
+    shared = set(range(net.parameters.numel()))
+    actor = set(range(*net.actor_slice.indices(net.parameters.numel())))
+    critic = set(range(*net.critic_slice.indices(net.parameters.numel())))
+    trunk = region(net, "trunk")
+    assert actor & critic == set(range(trunk.start, trunk.stop))
+    assert trunk.stop - trunk.start == 4 * 16 + 16
+    assert actor | critic == shared
+
+
+def test_critic_loss_moves_the_shared_logits_in_the_2019_shared_network():
+    net = ActorCritic(get_spec("OSHA-A"), 4, 2, seed=0)
+    obs, _, _, _, targets, *_ = batch(net)
+    net.gradients.zero_()
+    net.value_loss_backward(obs, targets)
+    logits_layer = net.trunk.weight_grads[-1]
+    assert logits_layer.abs().sum() > 0
+
+
+def test_glorot_uniform_initialisation():
+    net = ActorCritic(get_spec("OSPL3L-A"), 4, 2, seed=0)
+    for part in (net.actor_head, net.critic_head):
+        for weight, bias in zip(part.weights, part.biases):
+            fan_in, fan_out = weight.shape
+            limit = math.sqrt(6.0 / (fan_in + fan_out))
+            assert weight.abs().max() <= limit
+            assert weight.abs().max() > 0.8 * limit or weight.numel() < 10
+            assert bias.eq(0).all()
+
+
+def test_he_normal_initialisation_is_the_head_variant():
+    net = ActorCritic(get_spec("OSPL3L-A").replace(quirks={"init": "he_normal"}), 4, 2, seed=0)
+    weight = net.actor_head.weights[2]  # 32 x 256
+    std = math.sqrt(2.0 / 32)
+    assert weight.std().item() == pytest.approx(std, rel=0.1)
+    assert weight.abs().max() <= 2 * std / 0.87962566103423978 + 1e-6
+
+
+def test_initialisation_depends_only_on_the_seed():
+    first = ActorCritic(get_spec("BSHA-A"), 4, 2, seed=7).parameters
+    assert torch.equal(first, ActorCritic(get_spec("BSHA-A"), 4, 2, seed=7).parameters)
+    assert not torch.equal(first, ActorCritic(get_spec("BSHA-A"), 4, 2, seed=8).parameters)
+
+
+def test_leaky_relu_slope_is_tensorflows():
+    spec = get_spec("BSHA-A")
+    net = ActorCritic(spec, 4, 2, seed=0)
+    z = torch.tensor([[-1.0, 2.0]])
+    assert net.trunk.activation.forward(z).tolist() == [[pytest.approx(-0.2), 2.0]]
+    torch_default = ActorCritic(spec.replace(quirks={"leaky_relu_slope": 0.01}), 4, 2, seed=0)
+    assert torch_default.trunk.activation.forward(z).tolist() == [[pytest.approx(-0.01), 2.0]]
+
+
+def test_adam_is_tensorflow_1s_epsilon_hat_form():
+    parameters = torch.tensor([1.0, -2.0, 3.0])
+    gradients = torch.zeros(3)
+    adam = Adam(parameters, gradients, lr=0.1, epsilon=1e-3)
+    m = v = torch.zeros(3, dtype=torch.float64)
+    expected = parameters.double().clone()
+    for step, grad in enumerate(([0.5, -1.0, 0.0], [0.25, 2.0, 1e-4]), start=1):
+        gradients.copy_(torch.tensor(grad))
+        adam.step()
+        g = torch.tensor(grad, dtype=torch.float64)
+        m = 0.9 * m + 0.1 * g
+        v = 0.999 * v + 0.001 * g * g
+        lr_t = 0.1 * math.sqrt(1 - 0.999 ** step) / (1 - 0.9 ** step)
+        expected = expected - lr_t * m / (v.sqrt() + 1e-3)
+        torch.testing.assert_close(parameters.double(), expected, rtol=1e-6, atol=1e-7)
+    assert adam.steps == 2
+
+
+def test_two_optimisers_keep_separate_state_on_a_shared_trunk():
+    from acteach.networks import actor_optimizer, critic_optimizer
+
+    spec = get_spec("BSHA-A")
+    net = ActorCritic(spec, 4, 2, seed=0)
+    actor, critic = actor_optimizer(net, spec), critic_optimizer(net, spec)
+    obs, _, actions, advantages, targets, *_ = batch(net)
+    net.policy_loss_backward(obs, actions, advantages)
+    actor.step()
+    assert actor.steps == 1 and critic.steps == 0 and critic.m.abs().sum() == 0
+    assert actor.parameters.data_ptr() == net.parameters.data_ptr()
+    assert critic.parameters.data_ptr() == net.parameters[net.critic_slice].data_ptr()

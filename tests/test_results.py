@@ -1,0 +1,77 @@
+import math
+
+import numpy as np
+import pytest
+
+from acteach.results import (ExperimentResults, RunResult, bootstrap_interval, interquartile_mean,
+                             wilson_interval)
+from acteach.specs import SPECS
+
+
+def run_with(returns, seed=0, diverged_at=None):
+    return RunResult(tag="BMCSP-A", spec_key="k", seed=seed, average_return=list(returns),
+                     actor_loss=[0.0] * len(returns), critic_loss=[0.0] * len(returns),
+                     env_steps=list(range(1, len(returns) + 1)), episode_returns=[], diverged_at=diverged_at,
+                     parameter_hash="h")
+
+
+def test_final_return_and_success():
+    run = run_with([10, 100, 190, 196, 200, 200, 199, 190])
+    assert run.final_return() == pytest.approx((196 + 200 + 200 + 199 + 190) / 5)
+    assert run.solved()
+    assert run.epochs_to_solve() == 4
+    assert not run_with([190] * 10).solved() and run_with([190] * 10).epochs_to_solve() is None
+    assert not run_with([200] * 10, diverged_at=10).solved()
+    assert math.isnan(run_with([]).final_return())
+
+
+def test_result_hash_covers_numbers_not_timing():
+    first, second = run_with([1.0, 2.0]), run_with([1.0, 2.0])
+    second.wall_seconds = 99.0
+    assert first.result_hash() == second.result_hash()
+    third = run_with([1.0, 2.0 + 1e-15])
+    assert third.result_hash() != first.result_hash()
+
+
+def test_round_trip_through_plain_data():
+    run = run_with([1.5, 2.5], seed=3)
+    assert RunResult.from_dict(run.to_dict()) == run
+    with pytest.raises(ValueError, match="lacks"):
+        RunResult.from_dict({"tag": "x"})
+
+
+def test_interquartile_mean():
+    assert interquartile_mean(np.array([1.0, 2.0, 3.0, 4.0, 100.0])) == pytest.approx(3.0)
+    assert interquartile_mean(np.array([1.0, 2.0, 3.0, 4.0])) == pytest.approx(2.5)
+    rows = np.array([[1.0, 2.0, 3.0, 4.0, 100.0], [0.0, 0.0, 1.0, 1.0, 1.0]])
+    assert interquartile_mean(rows).tolist() == pytest.approx([3.0, 2 / 3])
+
+
+def test_wilson_interval_known_values():
+    low, high = wilson_interval(4, 5)
+    assert (round(low, 3), round(high, 3)) == (0.376, 0.964)
+    assert wilson_interval(0, 5)[0] == pytest.approx(0.0, abs=1e-12)
+    assert wilson_interval(5, 5)[1] == pytest.approx(1.0)
+
+
+def test_bootstrap_is_seeded_and_brackets_the_statistic():
+    values = np.array([9.3, 137.5, 184.9, 187.4, 188.7])
+    first = bootstrap_interval(values, interquartile_mean, seed=0)
+    assert first == bootstrap_interval(values, interquartile_mean, seed=0)
+    estimate, low, high = first
+    assert low <= estimate <= high
+    assert estimate == pytest.approx((137.5 + 184.9 + 187.4) / 3)
+    mean, low, high = bootstrap_interval(values, np.mean)
+    assert low <= mean <= high
+
+
+def test_experiment_summary():
+    runs = [run_with([200] * 6, seed=0), run_with([20] * 6, seed=1), run_with([10, 196, 197, 198, 199, 200], seed=2)]
+    results = ExperimentResults(SPECS["BMCSP-A"], runs)
+    summary = results.summary()
+    assert summary["successes"] == 2 and summary["runs"] == 3
+    assert summary["epochs_to_195"] == [1, None, 2]
+    assert summary["final_return"] == [200.0, 20.0, 198.0]
+    text = results.summary_text()
+    assert text.splitlines()[0].startswith("BMCSP-A: 2/3 runs solved (95% interval")
+    assert "     1          20.0              -      no" in text
