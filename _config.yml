@@ -3,7 +3,6 @@
 
 title: "acteach: Advantage Actor-Critic, derived and reproduced"
 author: The acteach authors
-copyright: "2019, 2025"
 only_build_toc_files: true
 
 exclude_patterns:
@@ -15,6 +14,8 @@ exclude_patterns:
   - scripts
   - .github
   - "**.ipynb_checkpoints"
+  - .pytest_cache
+  - "*.egg-info"
 
 execute:
   execute_notebooks: force
@@ -43,6 +44,7 @@ repository:
   branch: main
 
 html:
+  favicon: book/_static/favicon.svg
   use_repository_button: true
   use_issues_button: true
   use_multitoc_numbering: true
@@ -53,6 +55,8 @@ sphinx:
     - sphinx_exercise
     # Ships MathJax 3.2.2 and copies it to _build/html/_static/mathjax: the book renders equations offline.
     - sphinx-mathjax-offline
+  local_extensions:
+    acteach_html: book/_ext
   # Merge the keys below into the configuration Jupyter Book derives from this file instead of replacing it
   # (html_theme_options also carries the repository and launch-button settings above).
   recursive_update: true
@@ -60,12 +64,21 @@ sphinx:
     nb_execution_raise_on_error: true
     nb_merge_streams: true
     bibtex_reference_style: author_year
+    bibtex_default_style: acteach_author_year  # defined in book/_ext/acteach_html.py
     html_show_copyright: false
     mathjax_path: mathjax/tex-chtml.js
+    # Without these two packages a TeX mistake is typeset as an error box (mjx-merror) instead of being shown as
+    # source or as red text, so the browser test can find it.
+    mathjax3_config:
+      tex:
+        packages:
+          "[-]": [noerrors, noundefined]
     exercise_style: solution_follow_exercise
     numfig: true
     math_numfig: true
     math_eqref_format: "({number})"
+    html_context:
+      default_mode: light
     html_theme_options:
       use_download_button: true
       use_fullscreen_button: true

@@ -1,23 +1,26 @@
 """Batch (essay Algorithm 1) and online (Algorithm 2) one-step actor-critic, with the 2019 semantics.
 
 Both algorithms learn from the same kind of data, a block of :class:`Transitions`, with the same
-:func:`update`; they differ in when a block is ready. The batch agent collects whole episodes until it has
+:func:`update`; they differ in when a block is ready. The batch agent plays whole episodes until it has
 ``batch_size`` transitions and then learns once; the online agent learns every ``batch_size`` steps and at
 every episode end, inside its episodes. Section numbers refer to the behaviour specification of the 2019 code.
+
+Several runs (seeds) of one spec train together, one lane each (see :mod:`acteach.networks`); every array
+below has a leading lane axis. A lane only ever reads its own rows.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 from torch import Tensor
 
-from .envs import episode_streams, make_env, network_seed, sample_action
+from .envs import ACTION_COUNT, OBSERVATION_SIZE, CartPoles, episode_streams, network_seed, sample_actions
 from .networks import ActorCritic, Adam, actor_optimizer, critic_optimizer
 from .results import RunResult
 from .returns import advantage, bootstrap_targets, monte_carlo_targets
@@ -26,13 +29,13 @@ from .specs import ExperimentSpec
 EpochCallback = Callable[[int], None]
 
 PARALLEL_EPISODES = 16
-"""Episodes the batch agent simulates side by side. The policy is frozen while a batch is collected, so this
-changes only speed, never which episodes make up a batch."""
+"""Episodes each lane of the batch agent plays side by side. The policy is frozen while a batch is collected,
+and every episode has its own random streams, so this changes speed only, never which episodes make a batch."""
 
 
 @dataclass
 class Transitions:
-    """A block of transitions (s_t, a_t, r_t, s_{t+1}), one row each, ready for an update."""
+    """A block of transitions (s_t, a_t, r_t, s_{t+1}): ``(lanes, rows)`` arrays, rows padded to a common length."""
 
     obs: Tensor
     actions: Tensor
@@ -40,49 +43,37 @@ class Transitions:
     next_obs: Tensor
     bootstraps: Tensor
     """1.0 where the target may use V(s_{t+1}), 0.0 where the episode is taken to have ended."""
+    weights: Tensor
+    """1/n on a lane's n real rows and 0 on padding: a weighted sum is then the lane's mean."""
     returns: Tensor | None = None
     """Monte-Carlo targets G_t, computed on each whole episode (batch agent only)."""
 
 
+@dataclass
 class Episode:
-    """The record of one episode as it is played."""
+    """One finished (or running) episode: states s_0..s_T, actions, rewards and how it ended."""
 
-    def __init__(self, number: int, seed: int, env) -> None:
-        self.number = number
-        reset_seed, self.rng = episode_streams(seed, number)
-        self.obs, _ = env.reset(seed=reset_seed)
-        self.observations: list[np.ndarray] = []
-        self.actions: list[int] = []
-        self.rewards: list[float] = []
-        self.terminated = self.truncated = False
-
-    def step(self, env, probabilities: list[float]) -> bool:
-        """Sample an action, take it, record the transition; True when the episode is over."""
-        action = sample_action(probabilities, self.rng.random())
-        next_obs, reward, self.terminated, self.truncated, _ = env.step(action)
-        self.observations.append(self.obs)
-        self.actions.append(action)
-        self.rewards.append(float(reward))
-        self.obs = next_obs
-        return self.terminated or self.truncated
+    number: int
+    obs: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    terminated: bool
+    truncated: bool
 
     def __len__(self) -> int:
         return len(self.rewards)
 
-    def transitions(self, spec: ExperimentSpec, start: int = 0) -> Transitions:
-        """Rows ``start..`` of this episode; the last row ends the episode if it is over (quirk 2's rule)."""
-        count = len(self) - start
-        bootstraps = torch.ones(count)
-        if (self.terminated or self.truncated) and _stops_bootstrap(spec, self.terminated, self.truncated):
+    def rows(self, spec: ExperimentSpec, start: int = 0, stop: int | None = None) -> dict[str, np.ndarray]:
+        """Transitions ``start..stop``; the episode's last transition stops bootstrapping by quirk 2's rule."""
+        stop = len(self) if stop is None else stop
+        bootstraps = np.ones(stop - start, dtype=np.float32)
+        if stop == len(self) and _ends_bootstrap(spec, self.terminated, self.truncated):
             bootstraps[-1] = 0.0
-        observations = self.observations[start:] + [self.obs]
-        states = torch.from_numpy(np.stack(observations)).to(torch.float32)
-        return Transitions(obs=states[:-1], actions=torch.tensor(self.actions[start:]),
-                           rewards=torch.tensor(self.rewards[start:], dtype=torch.float32),
-                           next_obs=states[1:], bootstraps=bootstraps)
+        return {"obs": self.obs[start:stop], "next_obs": self.obs[start + 1:stop + 1],
+                "actions": self.actions[start:stop], "rewards": self.rewards[start:stop], "bootstraps": bootstraps}
 
 
-def _stops_bootstrap(spec: ExperimentSpec, terminated: bool, truncated: bool) -> bool:
+def _ends_bootstrap(spec: ExperimentSpec, terminated: bool, truncated: bool) -> bool:
     if spec.quirks.terminal == "done":
         return terminated or truncated
     if spec.quirks.terminal == "terminated":
@@ -90,14 +81,81 @@ def _stops_bootstrap(spec: ExperimentSpec, terminated: bool, truncated: bool) ->
     return False
 
 
-def action_probabilities(net: ActorCritic, observations: np.ndarray) -> list[list[float]]:
-    """pi(.|s) for each row of ``observations``, as Python floats for sampling."""
-    return torch.softmax(net.logits(torch.from_numpy(observations)), 1).tolist()
+def stack_block(lanes: Sequence[dict[str, np.ndarray]], width: int) -> Transitions:
+    """Pad each lane's rows to ``width`` and stack them into one block."""
+    columns = {}
+    for name in ("obs", "next_obs", "actions", "rewards", "bootstraps", "returns"):
+        if name not in lanes[0]:
+            continue
+        first = lanes[0][name]
+        column = np.zeros((len(lanes), width, *first.shape[1:]), dtype=first.dtype)
+        for lane, rows in enumerate(lanes):
+            column[lane, :len(rows[name])] = rows[name]
+        columns[name] = torch.from_numpy(column)
+    weights = np.zeros((len(lanes), width), dtype=np.float32)
+    for lane, rows in enumerate(lanes):
+        count = len(rows["rewards"])
+        weights[lane, :count] = 1.0 / max(count, 1)
+    return Transitions(weights=torch.from_numpy(weights), **columns)
+
+
+class Player:
+    """Plays episodes in ``lanes x slots`` CartPoles, each slot acting with its own lane's current policy.
+
+    Storage is pre-allocated per slot for the longest possible episode.
+    """
+
+    def __init__(self, spec: ExperimentSpec, lanes: int, slots: int) -> None:
+        self.lanes, self.slots = lanes, slots
+        count = lanes * slots
+        self.envs = CartPoles(spec.env_id, count)
+        steps = self.envs.max_steps
+        self.obs = np.zeros((count, steps + 1, OBSERVATION_SIZE), dtype=np.float32)
+        self.actions = np.zeros((count, steps), dtype=np.int64)
+        self.rewards = np.zeros((count, steps), dtype=np.float32)
+        self.uniforms = np.zeros((count, steps))
+        self.length = np.zeros(count, dtype=np.int64)
+        self.number = np.full(count, -1, dtype=np.int64)
+        self.terminated = np.zeros(count, dtype=bool)
+        self.truncated = np.zeros(count, dtype=bool)
+        self._all = np.arange(count)
+
+    def start(self, slot: int, seed: int, number: int) -> None:
+        """Begin episode ``number`` of run ``seed`` in ``slot``."""
+        reset_seed, self.uniforms[slot] = episode_streams(seed, number, self.envs.max_steps)
+        self.obs[slot, 0] = self.envs.reset(slot, reset_seed)
+        self.length[slot] = 0
+        self.number[slot] = number
+        self.terminated[slot] = self.truncated[slot] = False
+
+    def step(self, net: ActorCritic, moving: np.ndarray) -> np.ndarray:
+        """One step of every ``moving`` slot, actions sampled from pi(.|s); returns the slots whose episode ended."""
+        current = self.obs[self._all, self.length]
+        logits = net.logits(torch.from_numpy(current.reshape(self.lanes, self.slots, OBSERVATION_SIZE)))
+        probabilities = torch.softmax(logits, 2).reshape(-1, logits.shape[2]).numpy()
+        step = np.minimum(self.length, self.envs.max_steps - 1)  # slots that are not moving may be at the limit
+        actions = sample_actions(probabilities, self.uniforms[self._all, step])
+        next_obs, rewards, terminated, truncated = self.envs.step(actions, moving)
+        slots = np.flatnonzero(moving)
+        steps = self.length[slots]
+        self.actions[slots, steps] = actions[slots]
+        self.rewards[slots, steps] = rewards[slots]
+        self.obs[slots, steps + 1] = next_obs[slots]
+        self.length[slots] += 1
+        self.terminated[slots], self.truncated[slots] = terminated[slots], truncated[slots]
+        return slots[terminated[slots] | truncated[slots]]
+
+    def episode(self, slot: int) -> Episode:
+        """The episode in ``slot`` so far (a copy)."""
+        length = self.length[slot]
+        return Episode(int(self.number[slot]), self.obs[slot, :length + 1].copy(),
+                       self.actions[slot, :length].copy(), self.rewards[slot, :length].copy(),
+                       bool(self.terminated[slot]), bool(self.truncated[slot]))
 
 
 def update(net: ActorCritic, actor_opt: Adam, critic_opt: Adam, data: Transitions,
-           spec: ExperimentSpec) -> tuple[float, float]:
-    """One actor step and ``critic_steps`` critic steps on one block; returns both losses before the update.
+           spec: ExperimentSpec) -> tuple[list[float], list[float]]:
+    """One actor step and ``critic_steps`` critic steps on one block; returns both losses (per lane) before it.
 
     ``actor_first`` (sections 3.3, 4.3): the advantage uses the critic as it was when the block was collected,
     then the critic is fitted to targets that stay fixed. ``critic_first`` (section 5): the critic is fitted
@@ -105,15 +163,15 @@ def update(net: ActorCritic, actor_opt: Adam, critic_opt: Adam, data: Transition
     """
     targets, values = critic_targets_and_values(net, data, spec)
     advantages = advantage(targets, values)
-    critic_loss = torch.dot(advantages, advantages).item() / advantages.shape[0]
+    critic_loss = (advantages * advantages * data.weights).sum(1)
     if spec.quirks.update_order == "actor_first":
         actor_loss = step_actor(net, actor_opt, data, advantages, spec)
         fit_critic(net, critic_opt, data, targets, spec)
     else:
-        actor_loss = net.policy_loss(data.obs, data.actions, advantages)
+        actor_loss = net.policy_loss(data.obs, data.actions, advantages, data.weights)
         fit_critic(net, critic_opt, data, targets, spec)
         step_actor(net, actor_opt, data, advantage(*critic_targets_and_values(net, data, spec)), spec)
-    return actor_loss, critic_loss
+    return actor_loss.tolist(), critic_loss.tolist()
 
 
 def critic_targets_and_values(net: ActorCritic, data: Transitions, spec: ExperimentSpec) -> tuple[Tensor, Tensor]:
@@ -123,17 +181,19 @@ def critic_targets_and_values(net: ActorCritic, data: Transitions, spec: Experim
     """
     if spec.target == "monte_carlo":
         return data.returns, net.values(data.obs)
-    count = data.obs.shape[0]
-    values = net.values(torch.cat((data.obs, data.next_obs)))
-    return bootstrap_targets(data.rewards, values[count:], data.bootstraps, spec.gamma), values[:count]
+    rows = data.obs.shape[1]
+    values = net.values(torch.cat((data.obs, data.next_obs), 1))
+    return bootstrap_targets(data.rewards, values[:, rows:], data.bootstraps, spec.gamma), values[:, :rows]
 
 
 def step_actor(net: ActorCritic, actor_opt: Adam, data: Transitions, advantages: Tensor,
-               spec: ExperimentSpec) -> float:
+               spec: ExperimentSpec) -> Tensor:
     """One Adam step on L_actor = -mean log pi(a_t|s_t) A_t; returns the loss before the step."""
     if spec.quirks.normalize_advantage:
-        advantages = (advantages - advantages.mean()) / (advantages.std(correction=0) + 1e-8)
-    loss = net.policy_loss_backward(data.obs, data.actions, advantages)
+        mean = (advantages * data.weights).sum(1, keepdim=True)
+        spread = ((advantages - mean) ** 2 * data.weights).sum(1, keepdim=True).sqrt()
+        advantages = (advantages - mean) / (spread + 1e-8)
+    loss = net.policy_loss_backward(data.obs, data.actions, advantages, data.weights)
     actor_opt.step()
     return loss
 
@@ -143,184 +203,279 @@ def fit_critic(net: ActorCritic, critic_opt: Adam, data: Transitions, targets: T
     """``critic_steps`` Adam steps on the critic loss; targets stay fixed unless ``quirks.refresh_targets``."""
     for step in range(spec.critic_steps):
         if spec.target == "two_input":
-            net.td_loss_backward(data.obs, data.next_obs, data.rewards, data.bootstraps, spec.gamma,
+            net.td_loss_backward(data.obs, data.next_obs, data.rewards, data.bootstraps, data.weights, spec.gamma,
                                  residual=spec.quirks.residual_gradient)
         else:
             if step > 0 and spec.quirks.refresh_targets:
                 targets = critic_targets_and_values(net, data, spec)[0]
-            net.value_loss_backward(data.obs, targets)
+            net.value_loss_backward(data.obs, targets, data.weights)
         critic_opt.step()
 
 
-def collect_batch(net: ActorCritic, envs: list, spec: ExperimentSpec, seed: int,
-                  first_episode: int) -> tuple[Transitions, list[Episode]]:
-    """Whole episodes ``first_episode, first_episode + 1, ...`` until they hold ``batch_size`` transitions.
+class BatchCollection:
+    """One lane's episodes for one batch: numbered from ``first``, started while the batch may still need them."""
 
-    Returns the batch (cut to exactly ``batch_size`` rows unless ``quirks.cut_last_episode`` is off) and the
-    episodes that fed it, each played to its end (section 3.1). Episodes are simulated ``len(envs)`` at a
-    time; one that turns out to start after the batch is full is dropped unseen, exactly as if the episodes
-    had been played one after another.
+    def __init__(self, lane: int, seed: int, first: int, batch_size: int, slots: int) -> None:
+        self.lane, self.seed, self.first, self.batch_size = lane, seed, first, batch_size
+        self.slots = list(range(lane * slots, (lane + 1) * slots))
+        self.free = list(reversed(self.slots))
+        self.started: list[int] = []         # episode numbers in order
+        self.slot_of: dict[int, int] = {}    # running episode -> slot
+        self.finished: dict[int, Episode] = {}
+
+    def lengths(self, player: Player) -> list[int]:
+        return [len(self.finished[number]) if number in self.finished else int(player.length[self.slot_of[number]])
+                for number in self.started]
+
+    def fill(self, player: Player) -> None:
+        """Start episodes while the episodes started so far might not fill the batch."""
+        while self.free and sum(self.lengths(player)) < self.batch_size:
+            number = self.first + len(self.started)
+            slot = self.free.pop()
+            player.start(slot, self.seed, number)
+            self.started.append(number)
+            self.slot_of[number] = slot
+
+    def finish(self, player: Player, slot: int) -> None:
+        episode = player.episode(slot)
+        self.finished[episode.number] = episode
+        del self.slot_of[episode.number]
+        self.free.append(slot)
+
+    def drop_unneeded(self, player: Player) -> None:
+        """Stop episodes that start after the batch is already full, whatever their length turns out to be."""
+        before = 0
+        for index, (number, length) in enumerate(zip(self.started, self.lengths(player))):
+            if before >= self.batch_size:
+                for late in self.started[index:]:
+                    if late in self.slot_of:
+                        self.free.append(self.slot_of.pop(late))
+                del self.started[index:]
+                return
+            before += length
+
+    def episodes(self) -> list[Episode]:
+        """The episodes that make the batch: all started ones once every one of them has ended."""
+        return [self.finished[number] for number in self.started]
+
+
+def collect_batches(net: ActorCritic, player: Player, spec: ExperimentSpec, seeds: Sequence[int],
+                    firsts: Sequence[int]) -> tuple[Transitions, list[list[Episode]]]:
+    """Whole episodes per lane until they hold ``batch_size`` transitions (section 3.1).
+
+    Returns the block (each lane cut to exactly ``batch_size`` rows unless ``quirks.cut_last_episode`` is off)
+    and, per lane, the episodes that fed it, each played to its end. The Monte-Carlo targets of an episode are
+    computed on the whole episode, before the cut.
     """
-    started: list[Episode] = []
-    running: dict[int, Episode] = {}
-    free = list(range(len(envs)))
+    lanes = [BatchCollection(lane, seed, first, spec.batch_size, player.slots)
+             for lane, (seed, first) in enumerate(zip(seeds, firsts))]
     while True:
-        while free and sum(map(len, started)) < spec.batch_size:
-            slot = free.pop()
-            episode = Episode(first_episode + len(started), seed, envs[slot])
-            started.append(episode)
-            running[slot] = episode
-        if not running:
+        for lane in lanes:
+            lane.fill(player)
+        moving = np.zeros(len(player.length), dtype=bool)
+        for lane in lanes:
+            moving[list(lane.slot_of.values())] = True
+        if not moving.any():
             break
-        slots = list(running)
-        probabilities = action_probabilities(net, np.stack([running[slot].obs for slot in slots]))
-        for slot, probs in zip(slots, probabilities):
-            if running[slot].step(envs[slot], probs):
-                del running[slot]
-                free.append(slot)
-        _drop_unneeded(started, running, free, spec.batch_size)
-    needed = _episodes_needed(started, spec.batch_size)
-    episodes = started[:needed]
-    blocks = [episode.transitions(spec) for episode in episodes]
-    for block, episode in zip(blocks, episodes):
-        if spec.target == "monte_carlo":
-            block.returns = monte_carlo_targets(block.rewards, spec.gamma, spec.discounted)
-    batch = Transitions(**{field: torch.cat([getattr(block, field) for block in blocks])
-                           for field in ("obs", "actions", "rewards", "next_obs", "bootstraps")},
-                        returns=torch.cat([block.returns for block in blocks])
-                        if spec.target == "monte_carlo" else None)
+        for slot in player.step(net, moving):
+            lanes[slot // player.slots].finish(player, int(slot))
+        for lane in lanes:
+            lane.drop_unneeded(player)
+    episodes = [lane.episodes() for lane in lanes]
+    rows = [batch_rows(lane_episodes, spec) for lane_episodes in episodes]
+    return stack_block(rows, max(len(lane["rewards"]) for lane in rows)), episodes
+
+
+def batch_rows(episodes: list[Episode], spec: ExperimentSpec) -> dict[str, np.ndarray]:
+    """One lane's batch: its episodes' transitions in order, with Monte-Carlo targets, cut to ``batch_size``."""
+    parts = [episode.rows(spec) for episode in episodes]
+    if spec.target == "monte_carlo":
+        for part, episode in zip(parts, episodes):
+            part["returns"] = monte_carlo_targets(torch.from_numpy(episode.rewards), spec.gamma,
+                                                  spec.discounted).numpy()
+    rows = {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
     if spec.quirks.cut_last_episode:
-        batch = Transitions(*(None if column is None else column[:spec.batch_size]
-                              for column in (batch.obs, batch.actions, batch.rewards, batch.next_obs,
-                                             batch.bootstraps, batch.returns)))
-    return batch, episodes
+        rows = {name: column[:spec.batch_size] for name, column in rows.items()}
+    return rows
 
 
-def _episodes_needed(started: list[Episode], batch_size: int) -> int:
-    total = 0
-    for count, episode in enumerate(started, start=1):
-        total += len(episode)
-        if total >= batch_size:
-            return count
-    return len(started)
+def train_batch(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCallback | None = None) -> list[RunResult]:
+    """Essay Algorithm 1 for each seed: collect a batch with the current policy, then update once.
 
-
-def _drop_unneeded(started: list[Episode], running: dict[int, Episode], free: list[int],
-                   batch_size: int) -> None:
-    """Stop episodes that start after the batch is already full whatever their length."""
-    before = 0
-    for episode in started:
-        if before >= batch_size:
-            for slot, other in list(running.items()):
-                if other.number >= episode.number:
-                    del running[slot]
-                    free.append(slot)
-            del started[started.index(episode):]
-            return
-        before += len(episode)
-
-
-def train_batch(spec: ExperimentSpec, seed: int, on_epoch: EpochCallback | None = None) -> RunResult:
-    """Essay Algorithm 1: collect a batch with the current policy, then one actor and ``critic_steps`` critic updates."""
-    envs = [make_env(spec.env_id) for _ in range(PARALLEL_EPISODES)]
-    net, actor_opt, critic_opt = make_agent(spec, seed, envs[0])
-    log = RunLog(spec, seed)
-    episodes_so_far = 0
-    for epoch in range(spec.max_epoch):
-        batch, episodes = collect_batch(net, envs, spec, seed, episodes_so_far)
-        episodes_so_far += len(episodes)
-        actor_loss, critic_loss = update(net, actor_opt, critic_opt, batch, spec)
-        if not log.epoch([sum(e.rewards) for e in episodes], [actor_loss], [critic_loss],
-                         sum(map(len, episodes))):
-            break
-        if on_epoch is not None:
-            on_epoch(1)
-    return log.result(net)
-
-
-def train_online(spec: ExperimentSpec, seed: int, on_epoch: EpochCallback | None = None) -> RunResult:
-    """Essay Algorithm 2: learn inside episodes, from every chunk of ``batch_size`` steps and every episode end.
-
-    An epoch is ``stage_size`` episodes, a unit of logging only (section 4.1).
+    An update is one actor step and ``critic_steps`` critic steps on the whole batch (section 3.3).
     """
-    env = make_env(spec.env_id)
-    net, actor_opt, critic_opt = make_agent(spec, seed, env)
-    log = RunLog(spec, seed)
-    episode_number = 0
-    for epoch in range(spec.max_epoch):
-        returns, actor_losses, critic_losses, steps = [], [], [], 0
-        for _ in range(spec.stage_size):
-            episode = Episode(episode_number, seed, env)
-            episode_number += 1
-            chunk_start, over = 0, False
-            while not over:
-                over = episode.step(env, action_probabilities(net, episode.obs[None])[0])
-                if over or len(episode) - chunk_start == spec.batch_size:
-                    chunk = online_chunk(episode, chunk_start, spec)
-                    actor_loss, critic_loss = update(net, actor_opt, critic_opt, chunk, spec)
-                    actor_losses.append(actor_loss)
-                    critic_losses.append(critic_loss)
-                    chunk_start = len(episode)
-            returns.append(sum(episode.rewards))
-            steps += len(episode)
-        if not log.epoch(returns, actor_losses, critic_losses, steps):
+    lanes = _lanes(seeds)
+    player = Player(spec, len(lanes), PARALLEL_EPISODES)
+    net, actor_opt, critic_opt = make_agent(spec, lanes)
+    logs = [RunLog(spec, seed, on_epoch if lane < len(seeds) else None) for lane, seed in enumerate(lanes)]
+    played = [0] * len(lanes)
+    for _ in range(spec.max_epoch):
+        batch, episodes = collect_batches(net, player, spec, lanes, played)
+        actor_losses, critic_losses = update(net, actor_opt, critic_opt, batch, spec)
+        for lane, log in enumerate(logs):
+            played[lane] += len(episodes[lane])
+            if log.running:
+                log.epoch([float(episode.rewards.sum()) for episode in episodes[lane]], [actor_losses[lane]],
+                          [critic_losses[lane]], sum(map(len, episodes[lane])), net, lane)
+        if not any(log.running for log in logs[:len(seeds)]):
             break
-        if on_epoch is not None:
-            on_epoch(1)
-    return log.result(net)
+    return [log.result(net, lane) for lane, log in enumerate(logs[:len(seeds)])]
 
 
-def online_chunk(episode: Episode, start: int, spec: ExperimentSpec) -> Transitions:
-    """The episode's transitions since the last update. With the 2019 bootstrap agent, the chunk's last
-    transition always bootstraps from 0, also mid-episode (section 4.2, quirk 1)."""
-    chunk = episode.transitions(spec, start)
+def train_online(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCallback | None = None) -> list[RunResult]:
+    """Essay Algorithm 2 for each seed: learn inside episodes, from every ``batch_size`` steps and every episode end.
+
+    An epoch is ``stage_size`` episodes, a unit of logging only (section 4.1). Each lane's updates are the ones
+    it would make alone: lanes wait for each other only between updates.
+    """
+    lanes = _lanes(seeds)
+    player = Player(spec, len(lanes), 1)
+    net, actor_opt, critic_opt = make_agent(spec, lanes)
+    logs = [RunLog(spec, seed, on_epoch if lane < len(seeds) else None) for lane, seed in enumerate(lanes)]
+    stage = [OnlineStage() for _ in lanes]
+    for lane, seed in enumerate(lanes):
+        player.start(lane, seed, 0)
+    chunk_start = np.zeros(len(lanes), dtype=np.int64)
+    while any(log.running for log in logs[:len(seeds)]):
+        ready = np.array([not log.running for log in logs])
+        while not ready.all():
+            ended = player.step(net, ~ready)
+            ready |= player.length - chunk_start >= spec.batch_size
+            ready[ended] = True
+        block = stack_block([online_chunk(player, lane, int(chunk_start[lane]), spec) if log.running
+                             else _empty_rows() for lane, log in enumerate(logs)], spec.batch_size)
+        actor_losses, critic_losses = update(net, actor_opt, critic_opt, block, spec)
+        for lane, log in enumerate(logs):
+            if not log.running:
+                continue
+            stage[lane].losses(actor_losses[lane], critic_losses[lane])
+            chunk_start[lane] = player.length[lane]
+            if player.terminated[lane] or player.truncated[lane]:
+                stage[lane].episode(float(player.rewards[lane, :player.length[lane]].sum()), int(player.length[lane]))
+                if len(stage[lane].returns) == spec.stage_size:
+                    stage[lane].close(log, net, lane)
+                if log.running:
+                    player.start(lane, log.seed, int(player.number[lane]) + 1)
+                    chunk_start[lane] = 0
+    return [log.result(net, lane) for lane, log in enumerate(logs[:len(seeds)])]
+
+
+class OnlineStage:
+    """What the online agent logs over one epoch's episodes (section 7)."""
+
+    def __init__(self) -> None:
+        self.returns: list[float] = []
+        self.actor_losses: list[float] = []
+        self.critic_losses: list[float] = []
+        self.steps = 0
+
+    def losses(self, actor_loss: float, critic_loss: float) -> None:
+        self.actor_losses.append(actor_loss)
+        self.critic_losses.append(critic_loss)
+
+    def episode(self, episode_return: float, length: int) -> None:
+        self.returns.append(episode_return)
+        self.steps += length
+
+    def close(self, log: RunLog, net: ActorCritic, lane: int) -> None:
+        log.epoch(self.returns, self.actor_losses, self.critic_losses, self.steps, net, lane)
+        self.__init__()
+
+
+def online_chunk(player: Player, lane: int, start: int, spec: ExperimentSpec) -> dict[str, np.ndarray]:
+    """The lane's transitions since its last update. With the 2019 bootstrap agent, the chunk's last transition
+    always bootstraps from 0, also mid-episode (section 4.2, quirk 1)."""
+    rows = player.episode(lane).rows(spec, start)
     if spec.target == "bootstrap" and spec.quirks.zero_bootstrap_at_chunk_end:
-        chunk.bootstraps[-1] = 0.0
-    return chunk
+        rows["bootstraps"][-1] = 0.0
+    return rows
 
 
-def make_agent(spec: ExperimentSpec, seed: int, env) -> tuple[ActorCritic, Adam, Adam]:
-    """Networks initialised from the run's seed, and the actor's and the critic's Adam (section 1.6)."""
-    net = ActorCritic(spec, env.observation_space.shape[0], env.action_space.n, network_seed(seed))
+def _empty_rows() -> dict[str, np.ndarray]:
+    return {"obs": np.zeros((0, OBSERVATION_SIZE), dtype=np.float32),
+            "next_obs": np.zeros((0, OBSERVATION_SIZE), dtype=np.float32),
+            "actions": np.zeros(0, dtype=np.int64), "rewards": np.zeros(0, dtype=np.float32),
+            "bootstraps": np.zeros(0, dtype=np.float32)}
+
+
+def _lanes(seeds: Sequence[int]) -> list[int]:
+    """The seeds, plus a spare lane when there is one seed: a batch of one matrix takes another path through
+    the BLAS library, and a lane must compute the same whether it runs alone or beside others."""
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("seeds must name at least one seed")
+    return seeds if len(seeds) > 1 else seeds * 2
+
+
+def make_agent(spec: ExperimentSpec, seeds: Sequence[int]) -> tuple[ActorCritic, Adam, Adam]:
+    """Networks initialised from each run's seed, and the actor's and the critic's Adam (section 1.6)."""
+    net = ActorCritic(spec, OBSERVATION_SIZE, ACTION_COUNT, [network_seed(seed) for seed in seeds])
     return net, actor_optimizer(net, spec), critic_optimizer(net, spec)
 
 
 class RunLog:
-    """Per-epoch metrics as the 2019 code logged them (section 7), and divergence detection."""
+    """One run's per-epoch metrics as the 2019 code logged them (section 7), and divergence detection."""
 
-    def __init__(self, spec: ExperimentSpec, seed: int) -> None:
-        self.spec, self.seed = spec, seed
+    def __init__(self, spec: ExperimentSpec, seed: int, on_epoch: EpochCallback | None = None) -> None:
+        self.spec, self.seed, self.on_epoch = spec, seed, on_epoch
         self.average_return: list[float] = []
         self.actor_loss: list[float] = []
         self.critic_loss: list[float] = []
         self.env_steps: list[int] = []
         self.episode_returns: list[float] = []
         self.diverged_at: int | None = None
+        self.parameter_hash: str | None = None
         self.started = time.perf_counter()
+        self.wall_seconds = 0.0
 
-    def epoch(self, returns: list[float], actor_losses: list[float], critic_losses: list[float],
-              steps: int) -> bool:
-        """Record one epoch; False (and the run marked diverged) when a loss is NaN or infinite."""
+    @property
+    def running(self) -> bool:
+        return self.parameter_hash is None
+
+    @property
+    def epochs(self) -> int:
+        return len(self.average_return)
+
+    def epoch(self, returns: list[float], actor_losses: list[float], critic_losses: list[float], steps: int,
+              net: ActorCritic, lane: int) -> None:
+        """Record one epoch; a NaN or infinite loss marks the run diverged and stops it."""
         if not all(map(math.isfinite, actor_losses + critic_losses)):
-            self.diverged_at = len(self.average_return)
-            return False
+            self.diverged_at = self.epochs
+            self._progress(self.spec.max_epoch - self.epochs)
+            self.stop(net, lane)
+            return
         self.episode_returns.extend(returns)
         self.average_return.append(sum(returns) / len(returns))
         self.actor_loss.append(sum(actor_losses) / len(actor_losses))
         self.critic_loss.append(sum(critic_losses) / len(critic_losses))
         self.env_steps.append((self.env_steps[-1] if self.env_steps else 0) + steps)
-        return True
+        self._progress(1)
+        if self.epochs == self.spec.max_epoch:
+            self.stop(net, lane)
 
-    def result(self, net: ActorCritic) -> RunResult:
+    def _progress(self, epochs: int) -> None:
+        if self.on_epoch is not None and epochs:
+            self.on_epoch(epochs)
+
+    def stop(self, net: ActorCritic, lane: int) -> None:
+        """The run is over: keep its final parameters' hash."""
+        if self.running:
+            self.parameter_hash = RunResult.hash_parameters(net.by_lane(net.parameters)[lane].numpy())
+            self.wall_seconds = time.perf_counter() - self.started
+
+    def result(self, net: ActorCritic, lane: int) -> RunResult:
+        self.stop(net, lane)
         return RunResult(tag=self.spec.tag, spec_key=self.spec.key(), seed=self.seed,
                          average_return=self.average_return, actor_loss=self.actor_loss,
                          critic_loss=self.critic_loss, env_steps=self.env_steps,
                          episode_returns=self.episode_returns, diverged_at=self.diverged_at,
-                         parameter_hash=RunResult.hash_parameters(net.parameters.numpy()),
-                         wall_seconds=time.perf_counter() - self.started)
+                         parameter_hash=self.parameter_hash, wall_seconds=self.wall_seconds)
 
 
-def train(spec: ExperimentSpec, seed: int, on_epoch: EpochCallback | None = None) -> RunResult:
-    """Train one run of ``spec`` with ``seed``; what :func:`acteach.run` does in each worker."""
+def train(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCallback | None = None) -> list[RunResult]:
+    """Train one run of ``spec`` per seed, side by side; what :func:`acteach.run` does in each worker."""
     torch.set_num_threads(1)
-    return (train_batch if spec.algorithm == "batch" else train_online)(spec, seed, on_epoch)
+    # Values below 1e-38 (a saturated tanh's gradient, squared by Adam) are flushed to zero, as TensorFlow's CPU
+    # kernels do; computing with them is up to a hundred times slower, and this flag is the same on any x86-64.
+    torch.set_flush_denormal(True)
+    return (train_batch if spec.algorithm == "batch" else train_online)(spec, seeds, on_epoch)

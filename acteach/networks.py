@@ -7,6 +7,13 @@ actor-critic calls it every few environment steps. The tests check every gradien
 All parameters of one agent live in one flat float32 vector laid out ``[actor head | trunk | critic head]``.
 The actor's optimiser owns the contiguous slice ``actor head + trunk``, the critic's owns ``trunk + critic head``,
 so a shared trunk is moved by both, each with its own Adam state, as in the 2019 code (reference section 2.2).
+
+Several runs train side by side, one *lane* each: every tensor has a leading lane axis and a layer is a batched
+matrix product. The flat vector holds each layer's ``(lanes, fan_in, fan_out)`` block in turn, so every weight
+is one contiguous tensor and each optimiser still owns one contiguous slice. Lanes never mix: lane i's numbers depend on lane i's
+data alone, whatever the other lanes hold (a test checks this bit for bit), so one call does the arithmetic of
+several runs for the interpreter overhead of one. Row weights ``w`` (``1/n`` on real rows, 0 on padding) turn
+sums into per-lane means over blocks of unequal length.
 """
 
 from __future__ import annotations
@@ -43,14 +50,14 @@ class Activation:
 
 
 class MLP:
-    """Dense layers ``sizes[0] -> ... -> sizes[-1]`` on views of a flat parameter vector.
+    """Dense layers ``sizes[0] -> ... -> sizes[-1]``, one set per lane, on views of a flat parameter vector.
 
     Hidden layers use ``activation``; the last layer is linear unless ``activate_output`` (a trunk whose output
     feeds further layers).
     """
 
     def __init__(self, sizes: Sequence[int], activation: Activation, activate_output: bool,
-                 parameters: Tensor, gradients: Tensor) -> None:
+                 parameters: Tensor, gradients: Tensor, lanes: int) -> None:
         self.sizes = tuple(sizes)
         self.activation = activation
         self.activate_output = activate_output
@@ -60,8 +67,8 @@ class MLP:
         self.bias_grads: list[Tensor] = []
         offset = 0
         for fan_in, fan_out in zip(self.sizes[:-1], self.sizes[1:]):
-            for store, grads, shape in ((self.weights, self.weight_grads, (fan_in, fan_out)),
-                                        (self.biases, self.bias_grads, (fan_out,))):
+            for store, grads, shape in ((self.weights, self.weight_grads, (lanes, fan_in, fan_out)),
+                                        (self.biases, self.bias_grads, (lanes, 1, fan_out))):
                 count = math.prod(shape)
                 store.append(parameters[offset:offset + count].view(shape))
                 grads.append(gradients[offset:offset + count].view(shape))
@@ -73,24 +80,25 @@ class MLP:
     def parameter_count(sizes: Sequence[int]) -> int:
         return sum(fan_in * fan_out + fan_out for fan_in, fan_out in zip(sizes[:-1], sizes[1:]))
 
-    def initialize(self, init: str, generator: torch.Generator) -> None:
+    def initialize(self, lane: int, init: str, generator: torch.Generator) -> None:
         """Glorot-uniform (TF1 ``dense`` default) or He-normal (truncated, TF1 ``he_normal``) kernels, zero biases."""
         for weight, bias in zip(self.weights, self.biases):
-            fan_in, fan_out = weight.shape
+            kernel = weight[lane]
+            fan_in = kernel.shape[0]
             if init == "glorot_uniform":
-                torch.nn.init.xavier_uniform_(weight, generator=generator)
+                torch.nn.init.xavier_uniform_(kernel, generator=generator)
             else:
                 std = math.sqrt(2.0 / fan_in) / 0.87962566103423978  # TF's truncation correction
-                torch.nn.init.trunc_normal_(weight, 0.0, std, -2 * std, 2 * std, generator=generator)
-            bias.zero_()
+                torch.nn.init.trunc_normal_(kernel, 0.0, std, -2 * std, 2 * std, generator=generator)
+            bias[lane].zero_()
 
     def forward(self, x: Tensor) -> tuple[Tensor, list[Tensor]]:
-        """The output, and the inputs of every layer (what :meth:`backward` needs)."""
+        """The output ``(lanes, rows, sizes[-1])``, and the inputs of every layer (what :meth:`backward` needs)."""
         inputs = []
         last = len(self.weights) - 1
         for index, (weight, bias) in enumerate(zip(self.weights, self.biases)):
             inputs.append(x)
-            x = torch.addmm(bias, x, weight)
+            x = torch.baddbmm(bias, x, weight)
             if index < last or self.activate_output:
                 x = self.activation.forward(x)
         inputs.append(x)
@@ -103,10 +111,10 @@ class MLP:
         for index in range(last, -1, -1):
             if index < last or self.activate_output:
                 d = self.activation.backward(d, inputs[index + 1])
-            torch.mm(inputs[index].t(), d, out=self.weight_grads[index])
-            torch.sum(d, 0, out=self.bias_grads[index])
+            torch.bmm(inputs[index].transpose(1, 2), d, out=self.weight_grads[index])
+            torch.sum(d, 1, keepdim=True, out=self.bias_grads[index])
             if index > 0 or need_input_grad:
-                d = torch.mm(d, self.weights[index].t())
+                d = torch.bmm(d, self.weights[index].transpose(1, 2))
         return d if need_input_grad else None
 
 
@@ -119,7 +127,7 @@ class ActorCritic:
     * ``shared_lower``: the first hidden layer is shared; actor and critic each have their own upper layers.
     """
 
-    def __init__(self, spec: ExperimentSpec, observation_size: int, action_count: int, seed: int) -> None:
+    def __init__(self, spec: ExperimentSpec, observation_size: int, action_count: int, seeds: Sequence[int]) -> None:
         activation = Activation(spec.activation, spec.quirks.leaky_relu_slope)
         hidden = list(spec.hidden)
         # A trunk's output feeds further layers, so it is activated, except the shared network's 2019 trunk,
@@ -135,23 +143,37 @@ class ActorCritic:
             activate_trunk = False
         else:
             trunk, actor, critic = [observation_size, *hidden], [hidden[-1], action_count], [hidden[-1], 1]
-        counts = [MLP.parameter_count(sizes) if sizes else 0 for sizes in (actor, trunk, critic)]
+        lanes = len(seeds)
+        counts = [lanes * MLP.parameter_count(sizes) if sizes else 0 for sizes in (actor, trunk, critic)]
         self.parameters = torch.zeros(sum(counts))
         self.gradients = torch.zeros(sum(counts))
         bounds = [0, counts[0], counts[0] + counts[1], sum(counts)]
         parts = [
             MLP(sizes, activation, activate_output=activates, parameters=self.parameters[start:stop],
-                gradients=self.gradients[start:stop]) if sizes else None
+                gradients=self.gradients[start:stop], lanes=lanes) if sizes else None
             for sizes, activates, start, stop in zip((actor, trunk, critic), (False, activate_trunk, False),
                                                      bounds[:-1], bounds[1:])
         ]
         self.actor_head, self.trunk, self.critic_head = parts
-        generator = torch.Generator().manual_seed(seed)
-        for part in (self.trunk, self.actor_head, self.critic_head):
-            if part is not None:
-                part.initialize(spec.quirks.init, generator)
+        for lane, seed in enumerate(seeds):
+            generator = torch.Generator().manual_seed(seed)
+            for part in (self.trunk, self.actor_head, self.critic_head):
+                if part is not None:
+                    part.initialize(lane, spec.quirks.init, generator)
         self.actor_slice = slice(0, bounds[2])
         self.critic_slice = slice(bounds[1], bounds[3])
+
+    def by_lane(self, flat: Tensor) -> Tensor:
+        """``(lanes, count)``: each lane's parameters (or gradients) as one vector [actor head | trunk | critic head]."""
+        blocks = [tensor.reshape(tensor.shape[0], -1)
+                  for part in (self.actor_head, self.trunk, self.critic_head) if part is not None
+                  for weight, bias in zip(part.weights, part.biases) for tensor in (weight, bias)]
+        offset = 0
+        views = []
+        for block in blocks:
+            views.append(flat[offset:offset + block.numel()].view(block.shape))
+            offset += block.numel()
+        return torch.cat(views, 1)
 
     def _features(self, obs: Tensor) -> tuple[Tensor, list[Tensor] | None]:
         return self.trunk.forward(obs) if self.trunk is not None else (obs, None)
@@ -168,28 +190,29 @@ class ActorCritic:
         return logits, trunk_cache, head_cache
 
     def logits(self, obs: Tensor) -> Tensor:
-        """Action logits, one row per observation; log pi(.|s) = log_softmax(logits)."""
+        """Action logits ``(lanes, rows, actions)``; log pi(.|s) = log_softmax(logits)."""
         return self._actor_forward(obs)[0]
 
     def values(self, obs: Tensor) -> Tensor:
-        """V(s) for each row of ``obs``."""
+        """V(s), ``(lanes, rows)``."""
         features, _ = self._features(obs)
-        return self.critic_head.forward(features)[0].squeeze(1)
+        return self.critic_head.forward(features)[0].squeeze(2)
 
-    def policy_loss(self, obs: Tensor, actions: Tensor, advantages: Tensor) -> float:
-        """L_actor = -mean_t log pi(a_t|s_t) A_t, without its gradient."""
-        return _policy_loss(torch.log_softmax(self.logits(obs), 1), actions, advantages)
+    def policy_loss(self, obs: Tensor, actions: Tensor, advantages: Tensor, weights: Tensor) -> Tensor:
+        """L_actor = -sum_t w_t log pi(a_t|s_t) A_t per lane (the mean when w_t = 1/n), without its gradient."""
+        return _policy_loss(torch.log_softmax(self.logits(obs), 2), actions, advantages * weights)
 
-    def policy_loss_backward(self, obs: Tensor, actions: Tensor, advantages: Tensor) -> float:
-        """L_actor = -mean_t log pi(a_t|s_t) A_t with A held constant; writes its gradient, returns its value.
+    def policy_loss_backward(self, obs: Tensor, actions: Tensor, advantages: Tensor, weights: Tensor) -> Tensor:
+        """L_actor = -sum_t w_t log pi(a_t|s_t) A_t with A held constant; writes its gradient, returns it per lane.
 
-        With p = softmax(logits), dL/dlogits_t = (p_t - onehot(a_t)) A_t / n.
+        With p = softmax(logits), dL/dlogits_t = (p_t - onehot(a_t)) w_t A_t.
         """
         logits, trunk_cache, head_cache = self._actor_forward(obs)
-        log_probs = torch.log_softmax(logits, 1)
-        loss = _policy_loss(log_probs, actions, advantages)
-        weights = (advantages / actions.shape[0])[:, None]
-        d_logits = log_probs.exp_().mul_(weights).scatter_add_(1, actions[:, None], -weights)
+        log_probs = torch.log_softmax(logits, 2)
+        scaled = advantages * weights
+        loss = _policy_loss(log_probs, actions, scaled)
+        scaled = scaled[..., None]
+        d_logits = log_probs.exp_().mul_(scaled).scatter_add_(2, actions[..., None], -scaled)
         if self.actor_head is not None:
             d_features = self.actor_head.backward(head_cache, d_logits, need_input_grad=self.trunk is not None)
         else:
@@ -197,46 +220,47 @@ class ActorCritic:
         self._trunk_backward(trunk_cache, d_features)
         return loss
 
-    def value_loss_backward(self, obs: Tensor, targets: Tensor) -> float:
-        """L_critic = mean_t (V(s_t) - y_t)^2 with the targets y held constant; writes its gradient."""
+    def value_loss_backward(self, obs: Tensor, targets: Tensor, weights: Tensor) -> Tensor:
+        """L_critic = sum_t w_t (V(s_t) - y_t)^2 per lane with the targets y held constant; writes its gradient."""
         features, trunk_cache = self._features(obs)
         values, head_cache = self.critic_head.forward(features)
-        errors = values.squeeze(1) - targets
-        count = targets.shape[0]
-        loss = torch.dot(errors, errors).item() / count
-        d_features = self.critic_head.backward(head_cache, (errors * (2.0 / count))[:, None],
+        errors = values.squeeze(2) - targets
+        weighted = errors * weights
+        loss = (weighted * errors).sum(1)
+        d_features = self.critic_head.backward(head_cache, (2.0 * weighted)[..., None],
                                                need_input_grad=self.trunk is not None)
         self._trunk_backward(trunk_cache, d_features)
         return loss
 
     def td_loss_backward(self, obs: Tensor, next_obs: Tensor, rewards: Tensor, bootstraps: Tensor,
-                         gamma: float, residual: bool) -> float:
-        """Two-input critic: L = mean_t (r_t + gamma V(s_{t+1}) - V(s_t))^2, both values from one forward pass.
+                         weights: Tensor, gamma: float, residual: bool) -> Tensor:
+        """Two-input critic: L = sum_t w_t (r_t + gamma V(s_{t+1}) - V(s_t))^2, both values from one forward pass.
 
         ``residual`` differentiates through V(s_{t+1}) too (the 2019 OSTWO-H); otherwise V(s_{t+1}) is a constant.
         """
-        count = obs.shape[0]
-        features, trunk_cache = self._features(torch.cat((obs, next_obs)))
+        rows = obs.shape[1]
+        features, trunk_cache = self._features(torch.cat((obs, next_obs), 1))
         values, head_cache = self.critic_head.forward(features)
-        values = values.squeeze(1)
+        values = values.squeeze(2)
         scaled_next = gamma * bootstraps
-        errors = rewards + scaled_next * values[count:] - values[:count]
-        loss = torch.dot(errors, errors).item() / count
-        d_errors = errors * (2.0 / count)
+        errors = rewards + scaled_next * values[:, rows:] - values[:, :rows]
+        weighted = errors * weights
+        loss = (weighted * errors).sum(1)
+        d_errors = 2.0 * weighted
         d_next = d_errors * scaled_next if residual else torch.zeros_like(d_errors)
-        d_values = torch.cat((-d_errors, d_next))[:, None]
+        d_values = torch.cat((-d_errors, d_next), 1)[..., None]
         d_features = self.critic_head.backward(head_cache, d_values, need_input_grad=self.trunk is not None)
         self._trunk_backward(trunk_cache, d_features)
         return loss
 
 
-def _policy_loss(log_probs: Tensor, actions: Tensor, advantages: Tensor) -> float:
-    chosen = log_probs.gather(1, actions[:, None]).squeeze(1)
-    return -torch.dot(chosen, advantages).item() / actions.shape[0]
+def _policy_loss(log_probs: Tensor, actions: Tensor, scaled_advantages: Tensor) -> Tensor:
+    chosen = log_probs.gather(2, actions[..., None]).squeeze(2)
+    return -(chosen * scaled_advantages).sum(1)
 
 
 class Adam:
-    """TensorFlow 1's Adam on a slice of the flat parameter vector.
+    """TensorFlow 1's Adam on a slice of the parameters (every lane steps together).
 
     TF1 adds epsilon to sqrt(v) *before* bias correction ("epsilon hat"): theta -= lr_t m / (sqrt(v) + eps)
     with lr_t = lr sqrt(1 - beta2^t) / (1 - beta1^t).

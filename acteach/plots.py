@@ -14,9 +14,9 @@ METRICS = {"average_return": "average return", "actor_loss": "actor loss", "crit
 
 
 def metric_matrix(results: ExperimentResults, metric: str) -> np.ndarray:
-    """Seeds x epochs, NaN-padded where a run stopped early (it diverged)."""
-    if metric not in METRICS:
-        raise ValueError(f"metric must be one of {', '.join(METRICS)}; got {metric!r}")
+    """Seeds x epochs of a metric (or of ``"env_steps"``), NaN-padded where a run stopped early (it diverged)."""
+    if metric not in METRICS and metric != "env_steps":
+        raise ValueError(f"metric must be one of {', '.join(METRICS)}, env_steps; got {metric!r}")
     rows = [getattr(run, metric) for run in results.runs]
     matrix = np.full((len(rows), max(map(len, rows), default=0)), np.nan)
     for index, row in enumerate(rows):
@@ -62,8 +62,14 @@ def plot_experiment(results: ExperimentResults, metrics: Sequence[str] = tuple(M
 
 
 def plot_comparison(experiments: Sequence[ExperimentResults], metrics: Sequence[str] = tuple(METRICS),
-                    axes=None):
-    """Mean and 95% band of several experiments, one panel per metric; returns the figure."""
+                    axes=None, x: str = "epoch"):
+    """Mean and 95% band of several experiments, one panel per metric; returns the figure.
+
+    ``x="env_steps"`` puts each epoch at the mean number of environment steps its seeds had taken, which
+    compares algorithms whose epochs mean different things (batch and online).
+    """
+    if x not in ("epoch", "env_steps"):
+        raise ValueError(f"x must be 'epoch' or 'env_steps'; got {x!r}")
     if axes is None:
         figure, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.4), squeeze=False)
         axes = axes[0]
@@ -72,12 +78,17 @@ def plot_comparison(experiments: Sequence[ExperimentResults], metrics: Sequence[
     for axis, metric in zip(axes, metrics):
         for results in experiments:
             mean, low, high = mean_band(metric_matrix(results, metric))
-            epochs = np.arange(1, len(mean) + 1)
-            line, = axis.plot(epochs, mean, linewidth=1.8, label=results.spec.tag)
-            axis.fill_between(epochs, low, high, color=line.get_color(), alpha=0.15, linewidth=0)
+            if x == "epoch":
+                position = np.arange(1, len(mean) + 1)
+            else:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    position = np.nanmean(metric_matrix(results, "env_steps"), axis=0)
+            line, = axis.plot(position, mean, linewidth=1.8, label=results.spec.tag)
+            axis.fill_between(position, low, high, color=line.get_color(), alpha=0.15, linewidth=0)
         if metric == "average_return":
             axis.axhline(SOLVED, color="tab:green", linestyle="--", linewidth=1.0)
-        axis.set_xlabel("epoch")
+        axis.set_xlabel("epoch" if x == "epoch" else "environment steps")
         axis.set_ylabel(METRICS[metric])
         axis.set_title(METRICS[metric])
     axes[0].legend(fontsize="small", loc="best")

@@ -127,30 +127,36 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = range(5), *
 
 
 def _train_all(todo: list[tuple[ExperimentSpec, int]], workers: int | None, progress: bool | None):
-    """Yield (spec, result) as runs finish, longest expected runs first, in pinned worker processes."""
+    """Yield (spec, result) as runs finish, in pinned worker processes.
+
+    The seeds of one spec train side by side in one worker; a spec's seeds are split into several groups only
+    when there are fewer specs than workers. Longest expected work starts first.
+    """
     from .progress import progress_bar
 
-    todo = sorted(todo, key=lambda item: -_expected_cost(item[0]))
-    workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+    workers = max(1, workers or os.cpu_count() or 1)
+    tasks = _group(todo, workers)
     context = multiprocessing.get_context("spawn")
     epochs_done = context.Queue()
-    bar = progress_bar(total=sum(spec.max_epoch for spec, _ in todo), enabled=progress,
-                       desc=", ".join(dict.fromkeys(spec.tag for spec, _ in todo)), unit="epoch")
+    bar = progress_bar(total=sum(spec.max_epoch * len(seeds) for spec, seeds in tasks), enabled=progress,
+                       desc=", ".join(dict.fromkeys(spec.tag for spec, _ in tasks)), unit="epoch")
     stop = threading.Event()
     listener = threading.Thread(target=_forward_progress, args=(epochs_done, bar, stop), daemon=True)
     listener.start()
     try:
         with cpu.pinned_environment(), concurrent.futures.ProcessPoolExecutor(
-                workers, mp_context=context, initializer=_start_worker, initargs=(epochs_done,)) as pool:
-            futures = {pool.submit(_train_in_worker, spec, seed): spec for spec, seed in todo}
+                min(workers, len(tasks)), mp_context=context, initializer=_start_worker,
+                initargs=(epochs_done,)) as pool:
+            futures = {pool.submit(_train_in_worker, spec, seeds): spec for spec, seeds in tasks}
             failure = None
             for future in concurrent.futures.as_completed(futures):
                 try:
-                    spec, result = futures[future], future.result()
-                    bar.update(spec.max_epoch - result.epochs)  # a diverged run stops early
-                    yield spec, result
-                except Exception as error:  # keep the other seeds; report the first failure at the end
+                    results = future.result()
+                except Exception as error:  # keep the other runs; report the first failure at the end
                     failure = failure or error
+                    continue
+                for result in results:
+                    yield futures[future], result
             if failure is not None:
                 raise failure
     finally:
@@ -159,8 +165,19 @@ def _train_all(todo: list[tuple[ExperimentSpec, int]], workers: int | None, prog
         bar.close()
 
 
+def _group(todo: list[tuple[ExperimentSpec, int]], workers: int) -> list[tuple[ExperimentSpec, list[int]]]:
+    """One task per spec with all its seeds, split further while there are fewer tasks than workers."""
+    by_spec: dict[str, tuple[ExperimentSpec, list[int]]] = {}
+    for spec, seed in todo:
+        by_spec.setdefault(spec.tag, (spec, []))[1].append(seed)
+    tasks = list(by_spec.values())
+    pieces = max(1, -(-workers // len(tasks)))
+    split = [(spec, seeds[start::pieces]) for spec, seeds in tasks for start in range(min(pieces, len(seeds)))]
+    return sorted(split, key=lambda task: -_expected_cost(task[0]) * len(task[1]))
+
+
 def _expected_cost(spec: ExperimentSpec) -> float:
-    """A rough number of environment steps, to start the longest runs first."""
+    """A rough measure of a run's work, to start the longest first."""
     if spec.algorithm == "batch":
         return spec.max_epoch * spec.batch_size * (1 + spec.critic_steps / 40)
     return spec.max_epoch * spec.stage_size * 150.0 * (1 + spec.critic_steps / spec.batch_size)
@@ -175,10 +192,10 @@ def _start_worker(epochs_done) -> None:
     cpu.check_pinned()
 
 
-def _train_in_worker(spec: ExperimentSpec, seed: int) -> RunResult:
+def _train_in_worker(spec: ExperimentSpec, seeds: list[int]) -> list[RunResult]:
     from .algorithms import train
 
-    return train(spec, seed, on_epoch=_worker_queue.put)
+    return train(spec, seeds, on_epoch=_worker_queue.put)
 
 
 def _forward_progress(epochs_done, bar, stop: threading.Event) -> None:

@@ -215,6 +215,13 @@ class ExperimentSpec:
             changes["quirks"] = quirk_changes
         return dataclasses.replace(self, **changes)
 
+    def quick(self) -> ExperimentSpec:
+        """A small version for a demonstration in class (the notebooks' ``QUICK`` knob): a few short epochs."""
+        if self.algorithm == "batch":
+            return self.replace(max_epoch=min(self.max_epoch, 8), batch_size=min(self.batch_size, 1000),
+                                critic_steps=min(self.critic_steps, 40))
+        return self.replace(max_epoch=min(self.max_epoch, 4), stage_size=min(self.stage_size, 20))
+
     def to_dict(self) -> dict:
         """Plain data, as stored beside every result."""
         return dataclasses.asdict(self)

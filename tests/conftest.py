@@ -1,10 +1,5 @@
-import os
-
 import pytest
 import torch
-
-# Progress bars are for people; the suite compares outputs and reads logs.
-os.environ.setdefault("ACTEACH_PROGRESS", "0")
 
 
 @pytest.fixture(autouse=True)

@@ -6,9 +6,8 @@ import pytest
 import torch
 
 from acteach import algorithms
-from acteach.algorithms import (Episode, Transitions, collect_batch, make_agent, online_chunk, train_batch,
-                                train_online, update)
-from acteach.envs import make_env
+from acteach.algorithms import (Episode, Player, collect_batches, make_agent, online_chunk, stack_block,
+                                train_batch, train_online, update)
 from acteach.returns import reward_to_go_elementwise
 from acteach.specs import get_spec
 
@@ -17,11 +16,11 @@ def small(tag, **changes):
     return get_spec(tag).replace(**changes)
 
 
-def hand_forward(net, obs):
-    """Logits and values of a split network, in float64, straight from its weight matrices."""
+def hand_forward(net, lane, obs):
+    """Logits and values of a split network, in float64, straight from one lane's weight matrices."""
     def mlp(part, x):
         for index, (weight, bias) in enumerate(zip(part.weights, part.biases)):
-            x = x @ weight.double() + bias.double()
+            x = x @ weight[lane].double() + bias[lane].double()
             if index < len(part.weights) - 1:
                 x = x.clamp(min=0)
         return x
@@ -29,62 +28,84 @@ def hand_forward(net, obs):
     return mlp(net.actor_head, x), mlp(net.critic_head, x)[:, 0]
 
 
+def block_of(rows_per_lane, width=None):
+    width = width or max(len(rows["rewards"]) for rows in rows_per_lane)
+    return stack_block(rows_per_lane, width)
+
+
+def hand_rows():
+    obs = np.array([[0.1, -0.2, 0.03, 0.4], [0.2, 0.1, -0.05, -0.3], [-0.3, 0.5, 0.1, 0.2]], dtype=np.float32)
+    next_obs = np.array([[0.2, 0.1, -0.05, -0.3], [-0.3, 0.5, 0.1, 0.2], [0.0, 0.0, 0.0, 0.0]], dtype=np.float32)
+    return {"obs": obs, "next_obs": next_obs, "actions": np.array([1, 0, 1]), "rewards": np.ones(3, np.float32),
+            "bootstraps": np.array([1.0, 1.0, 0.0], np.float32)}
+
+
 def test_one_update_matches_a_hand_computation_of_both_losses():
     spec = small("BBSPL-A", hidden=(3,), gamma=0.9, critic_steps=2)
-    env = make_env(spec.env_id)
-    net, actor_opt, critic_opt = make_agent(spec, 0, env)
-    obs = torch.tensor([[0.1, -0.2, 0.03, 0.4], [0.2, 0.1, -0.05, -0.3], [-0.3, 0.5, 0.1, 0.2]])
-    next_obs = torch.tensor([[0.2, 0.1, -0.05, -0.3], [-0.3, 0.5, 0.1, 0.2], [0.0, 0.0, 0.0, 0.0]])
-    data = Transitions(obs=obs, actions=torch.tensor([1, 0, 1]), rewards=torch.ones(3), next_obs=next_obs,
-                       bootstraps=torch.tensor([1.0, 1.0, 0.0]))
-    logits, values = hand_forward(net, obs)
-    _, next_values = hand_forward(net, next_obs)
-    targets = 1.0 + 0.9 * torch.tensor([1.0, 1.0, 0.0], dtype=torch.float64) * next_values
-    advantages = targets - values
-    log_pi = torch.log_softmax(logits, 1)[torch.arange(3), data.actions]
-    expected_actor = -(log_pi * advantages).mean().item()
-    expected_critic = ((targets - values) ** 2).mean().item()
+    net, actor_opt, critic_opt = make_agent(spec, [0, 1])
+    rows = hand_rows()
+    shorter = {name: column[:2] for name, column in rows.items()}  # lane 1: two rows and one of padding
+    data = block_of([rows, shorter])
+    expected = []
+    for lane, lane_rows in enumerate((rows, shorter)):
+        obs = torch.from_numpy(lane_rows["obs"])
+        logits, values = hand_forward(net, lane, obs)
+        _, next_values = hand_forward(net, lane, torch.from_numpy(lane_rows["next_obs"]))
+        targets = 1.0 + 0.9 * torch.from_numpy(lane_rows["bootstraps"]).double() * next_values
+        advantages = targets - values
+        log_pi = torch.log_softmax(logits, 1)[torch.arange(len(obs)), torch.from_numpy(lane_rows["actions"])]
+        expected.append((-(log_pi * advantages).mean().item(), ((targets - values) ** 2).mean().item()))
 
     before = net.parameters.clone()
-    actor_loss, critic_loss = update(net, actor_opt, critic_opt, data, spec)
-    assert actor_loss == pytest.approx(expected_actor, rel=1e-5, abs=1e-7)
-    assert critic_loss == pytest.approx(expected_critic, rel=1e-5)
-    # one actor step and two critic steps, each moving every parameter it reaches by about its learning rate
+    actor_losses, critic_losses = update(net, actor_opt, critic_opt, data, spec)
+    for lane in range(2):
+        assert actor_losses[lane] == pytest.approx(expected[lane][0], rel=1e-5, abs=1e-7)
+        assert critic_losses[lane] == pytest.approx(expected[lane][1], rel=1e-5)
+    # one actor step, two critic steps; Adam's first step moves each parameter it reaches by about its lr
     assert actor_opt.steps == 1 and critic_opt.steps == 2
-    moved = (net.parameters - before).abs()
-    actor_moved = moved[net.actor_slice]
-    assert actor_moved.max() == pytest.approx(spec.actor_lr, rel=1e-3)
+    actor_moved = (net.parameters - before)[net.actor_slice].abs()
+    assert actor_moved.max().item() == pytest.approx(spec.actor_lr, rel=1e-3)
+
+
+def played(spec, seed=1, steps=5, lanes=2):
+    net, actor_opt, critic_opt = make_agent(spec, [seed + lane for lane in range(lanes)])
+    player = Player(spec, lanes, 1)
+    for lane in range(lanes):
+        player.start(lane, seed + lane, 0)
+    for _ in range(steps):
+        player.step(net, np.ones(lanes, dtype=bool))
+    return net, actor_opt, critic_opt, player
 
 
 def test_update_order_critic_first_uses_the_fitted_critic():
     spec = small("OSTWO-H", hidden=(8,))
-    env = make_env(spec.env_id)
-    net, actor_opt, critic_opt = make_agent(spec, 1, env)
-    episode = Episode(0, 1, env)
-    for _ in range(5):
-        episode.step(env, [0.5, 0.5])
-    data = online_chunk(episode, 0, spec)
-    twin = copy.deepcopy((net, actor_opt, critic_opt))
+    net, actor_opt, critic_opt, player = played(spec)
+    data = block_of([online_chunk(player, lane, 0, spec) for lane in range(2)], spec.batch_size)
+    by_hand, by_hand_actor, by_hand_critic = copy.deepcopy((net, actor_opt, critic_opt))
     update(net, actor_opt, critic_opt, data, spec)
 
-    by_hand, by_hand_actor, by_hand_critic = twin
-    by_hand.td_loss_backward(data.obs, data.next_obs, data.rewards, data.bootstraps, spec.gamma, residual=True)
+    by_hand.td_loss_backward(data.obs, data.next_obs, data.rewards, data.bootstraps, data.weights, spec.gamma,
+                             residual=True)
     by_hand_critic.step()
-    with torch.no_grad():
-        values = by_hand.values(torch.cat((data.obs, data.next_obs)))
-    advantages = data.rewards + spec.gamma * data.bootstraps * values[5:] - values[:5]
-    by_hand.policy_loss_backward(data.obs, data.actions, advantages)
+    values = by_hand.values(torch.cat((data.obs, data.next_obs), 1))
+    advantages = data.rewards + spec.gamma * data.bootstraps * values[:, 5:] - values[:, :5]
+    by_hand.policy_loss_backward(data.obs, data.actions, advantages, data.weights)
     by_hand_actor.step()
     assert torch.equal(net.parameters, by_hand.parameters)
+
+
+def batch_once(spec, seeds=(0, 1), slots=4):
+    net, actor_opt, critic_opt = make_agent(spec, list(seeds))
+    player = Player(spec, len(seeds), slots)
+    batch, episodes = collect_batches(net, player, spec, list(seeds), [0] * len(seeds))
+    return net, actor_opt, critic_opt, batch, episodes
 
 
 def test_refreshed_targets_differ_from_fixed_targets():
     results = {}
     for refresh in (False, True):
         spec = small("BBSPL-A", batch_size=64, critic_steps=5, quirks={"refresh_targets": refresh})
-        envs = [make_env(spec.env_id) for _ in range(4)]
-        net, actor_opt, critic_opt = make_agent(spec, 0, envs[0])
-        batch, _ = collect_batch(net, envs, spec, 0, 0)
+        net, actor_opt, critic_opt, batch, _ = batch_once(spec)
         update(net, actor_opt, critic_opt, batch, spec)
         results[refresh] = net.parameters[net.critic_slice].clone()
     assert not torch.equal(results[False], results[True])
@@ -94,9 +115,7 @@ def test_normalised_advantage_changes_the_actor_step_only():
     results = {}
     for normalise in (False, True):
         spec = small("BBSPL-A", batch_size=64, quirks={"normalize_advantage": normalise})
-        envs = [make_env(spec.env_id) for _ in range(4)]
-        net, actor_opt, critic_opt = make_agent(spec, 0, envs[0])
-        batch, _ = collect_batch(net, envs, spec, 0, 0)
+        net, actor_opt, critic_opt, batch, _ = batch_once(spec)
         update(net, actor_opt, critic_opt, batch, spec)
         results[normalise] = net.parameters.clone()
     actor, critic = net.actor_slice, net.critic_slice  # disjoint: a split network
@@ -107,52 +126,44 @@ def test_normalised_advantage_changes_the_actor_step_only():
 @pytest.mark.parametrize("tag", ["BMCSP-A", "BBSPL-A"])
 def test_batch_holds_exactly_batch_size_transitions_from_whole_episodes(tag):
     spec = small(tag, batch_size=300)
-    envs = [make_env(spec.env_id) for _ in range(algorithms.PARALLEL_EPISODES)]
-    net, _, _ = make_agent(spec, 0, envs[0])
-    batch, episodes = collect_batch(net, envs, spec, 5, 0)
-    lengths = [len(episode) for episode in episodes]
-    assert batch.obs.shape == (300, 4) and batch.rewards.shape == (300,)
-    assert sum(lengths[:-1]) < 300 <= sum(lengths)
-    assert all(episode.terminated or episode.truncated for episode in episodes)
-    assert [episode.number for episode in episodes] == list(range(len(episodes)))
-    cut = 300 - sum(lengths[:-1])
-    # the cut episode's last kept transition is not terminal: it bootstraps from the state that followed it
-    assert batch.bootstraps[-1] == (1.0 if cut < lengths[-1] else 0.0)
-    if spec.target == "monte_carlo":
-        full = reward_to_go_elementwise(episodes[-1].rewards, spec.gamma)
-        assert batch.returns[-cut:].tolist() == pytest.approx(full[:cut], rel=1e-6)
-        assert batch.returns[-1].item() == pytest.approx(full[cut - 1])
+    _, _, _, batch, episodes = batch_once(spec, seeds=(5, 6), slots=algorithms.PARALLEL_EPISODES)
+    assert batch.obs.shape == (2, 300, 4) and batch.weights.eq(1 / 300).all()
+    for lane, lane_episodes in enumerate(episodes):
+        lengths = [len(episode) for episode in lane_episodes]
+        assert sum(lengths[:-1]) < 300 <= sum(lengths)
+        assert all(episode.terminated or episode.truncated for episode in lane_episodes)
+        assert [episode.number for episode in lane_episodes] == list(range(len(lane_episodes)))
+        cut = 300 - sum(lengths[:-1])
+        # the cut episode's last kept transition is not terminal: it bootstraps from the state that followed it
+        assert batch.bootstraps[lane, -1] == (1.0 if cut < lengths[-1] else 0.0)
+        if spec.target == "monte_carlo":
+            full = reward_to_go_elementwise(lane_episodes[-1].rewards.tolist(), spec.gamma)
+            assert batch.returns[lane, -cut:].tolist() == pytest.approx(full[:cut], rel=1e-6)
 
 
 def test_batch_without_cut_keeps_every_transition():
     spec = small("BMCSP-A", batch_size=300, quirks={"cut_last_episode": False})
-    envs = [make_env(spec.env_id) for _ in range(4)]
-    net, _, _ = make_agent(spec, 0, envs[0])
-    batch, episodes = collect_batch(net, envs, spec, 5, 0)
-    assert batch.obs.shape[0] == sum(map(len, episodes)) >= 300
+    _, _, _, batch, episodes = batch_once(spec)
+    for lane, lane_episodes in enumerate(episodes):
+        rows = sum(map(len, lane_episodes))
+        assert rows >= 300
+        assert batch.weights[lane, :rows].eq(1 / rows).all() and batch.weights[lane, rows:].eq(0).all()
 
 
 def test_side_by_side_collection_plays_the_same_episodes_as_one_at_a_time():
     spec = small("BMCSP-A", batch_size=500)
-    played = {}
-    for width in (1, 3, 16):
-        envs = [make_env(spec.env_id) for _ in range(width)]
-        net, _, _ = make_agent(spec, 2, envs[0])
-        batch, episodes = collect_batch(net, envs, spec, 2, 10)
-        played[width] = ([episode.actions for episode in episodes], batch.obs)
-    assert played[1][0] == played[3][0] == played[16][0]
-    assert [episode[0] for episode in played[1][0]]  # non-empty episodes
-    torch.testing.assert_close(played[1][1], played[16][1], rtol=0, atol=0)
+    seen = {}
+    for slots in (1, 3, 16):
+        net, _, _ = make_agent(spec, [2, 3])
+        batch, episodes = collect_batches(net, Player(spec, 2, slots), spec, [2, 3], [10, 0])
+        seen[slots] = ([episode.actions.tolist() for episode in episodes[0]], batch.obs)
+    assert seen[1][0] == seen[3][0] == seen[16][0]
+    assert torch.equal(seen[1][1], seen[16][1])
 
 
 def finished_episode(terminated, truncated, length=6):
-    episode = object.__new__(Episode)
-    episode.observations = [np.full(4, step, dtype=np.float32) for step in range(length)]
-    episode.obs = np.full(4, length, dtype=np.float32)
-    episode.actions = [0] * length
-    episode.rewards = [1.0] * length
-    episode.terminated, episode.truncated = terminated, truncated
-    return episode
+    return Episode(0, np.repeat(np.arange(length + 1, dtype=np.float32)[:, None], 4, 1),
+                   np.zeros(length, dtype=np.int64), np.ones(length, dtype=np.float32), terminated, truncated)
 
 
 @pytest.mark.parametrize("terminal, terminated, truncated, bootstraps_at_end", [
@@ -162,45 +173,57 @@ def finished_episode(terminated, truncated, length=6):
 ])
 def test_terminal_rules(terminal, terminated, truncated, bootstraps_at_end):
     spec = small("BBSPL-A", quirks={"terminal": terminal})
-    data = finished_episode(terminated, truncated).transitions(spec)
-    assert data.bootstraps.tolist() == [1.0] * 5 + [bootstraps_at_end]
-    assert data.next_obs[-1].tolist() == [6.0] * 4 and data.obs[0].tolist() == [0.0] * 4
+    rows = finished_episode(terminated, truncated).rows(spec)
+    assert rows["bootstraps"].tolist() == [1.0] * 5 + [bootstraps_at_end]
+    assert rows["next_obs"][-1].tolist() == [6.0] * 4 and rows["obs"][0].tolist() == [0.0] * 4
 
 
 @pytest.mark.parametrize("zero, expected", [(True, 0.0), (False, 1.0)])
 def test_online_chunk_end_bootstrap(zero, expected):
     spec = small("OSPL-A", quirks={"zero_bootstrap_at_chunk_end": zero})
-    episode = finished_episode(False, False, length=12)  # still running: the chunk ends mid-episode
-    chunk = online_chunk(episode, 4, spec)
-    assert chunk.obs.shape[0] == 8
-    assert chunk.bootstraps.tolist() == [1.0] * 7 + [expected]
+    _, _, _, player = played(spec, steps=8)
+    if player.terminated[0] or player.truncated[0]:
+        pytest.skip("episode ended within 8 steps")
+    rows = online_chunk(player, 0, 0, spec)  # the chunk ends mid-episode
+    assert len(rows["rewards"]) == 8
+    assert rows["bootstraps"].tolist() == [1.0] * 7 + [expected]
 
 
-def test_two_input_chunks_keep_their_next_state():
+def test_two_input_chunks_never_mask_a_terminal():
     spec = small("OSTWO-H")
-    chunk = online_chunk(finished_episode(True, False, length=5), 0, spec)
-    assert chunk.bootstraps.tolist() == [1.0] * 5  # the 2019 two-input agent never masks a terminal
+    rows = finished_episode(True, False, length=5).rows(spec)
+    assert rows["bootstraps"].tolist() == [1.0] * 5
 
 
 def test_online_epochs_are_stages_of_episodes():
     spec = small("OSPL-A", max_epoch=3, stage_size=4)
-    result = train_online(spec, 0)
-    assert result.epochs == 3 and len(result.episode_returns) == 12
-    assert result.env_steps[-1] == sum(result.episode_returns)  # CartPole pays 1 per step
-    assert result.average_return == pytest.approx(
-        [np.mean(result.episode_returns[i:i + 4]) for i in (0, 4, 8)])
+    for result in train_online(spec, [0, 1]):
+        assert result.epochs == 3 and len(result.episode_returns) == 12
+        assert result.env_steps[-1] == sum(result.episode_returns)  # CartPole pays 1 per step
+        assert result.average_return == pytest.approx(
+            [np.mean(result.episode_returns[i:i + 4]) for i in (0, 4, 8)])
 
 
 def test_batch_epoch_metrics_count_the_cut_tail():
     spec = small("BMCSP-A", max_epoch=2, batch_size=250)
-    result = train_batch(spec, 0)
+    result, = train_batch(spec, [0])
     assert result.env_steps[-1] == sum(result.episode_returns) >= 500
     assert result.epochs == 2 and all(math.isfinite(value) for value in result.actor_loss + result.critic_loss)
 
 
 def test_a_run_that_diverges_is_marked_with_its_epoch():
     spec = small("BBSPL-A", max_epoch=6, batch_size=200, critic_lr=1e30, actor_lr=1e30)
-    result = train_batch(spec, 0)
-    assert result.diverged_at is not None and result.diverged_at < 6
-    assert result.epochs == result.diverged_at
-    assert not result.solved()
+    diverged, = train_batch(spec, [0])
+    assert diverged.diverged_at is not None and diverged.diverged_at < 6
+    assert diverged.epochs == diverged.diverged_at and not diverged.solved()
+
+
+def test_progress_counts_every_epoch_once():
+    counted = []
+    spec = small("OSPL-A", max_epoch=2, stage_size=3)
+    train_online(spec, [0, 1, 2], on_epoch=counted.append)
+    assert sum(counted) == 6
+    counted.clear()
+    train_batch(small("BBSPL-A", max_epoch=6, batch_size=200, critic_lr=1e30, actor_lr=1e30), [0, 1],
+                on_epoch=counted.append)
+    assert sum(counted) == 12

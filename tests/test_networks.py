@@ -24,23 +24,34 @@ def twin_with_autograd(net: ActorCritic) -> tuple[ActorCritic, torch.Tensor]:
         if part is None:
             setattr(twin, name, None)
             continue
-        start = part.weights[0].storage_offset()
-        count = MLP.parameter_count(part.sizes)
-        setattr(twin, name, MLP(part.sizes, part.activation, part.activate_output, theta[start:start + count],
-                                torch.zeros(count)))
+        block = region(net, name)
+        count = block.stop - block.start
+        setattr(twin, name, MLP(part.sizes, part.activation, part.activate_output, theta[block],
+                                torch.zeros(count), lanes=LANES))
     return twin, theta
 
 
+LANES = 3
+
+
 def batch(net, count=7, seed=0):
+    """Random data for each lane; lane 2 has only 4 real rows (the rest is padding with weight 0)."""
     generator = torch.Generator().manual_seed(seed)
-    obs = torch.randn(count, 4, generator=generator)
-    next_obs = torch.randn(count, 4, generator=generator)
-    actions = torch.randint(0, 2, (count,), generator=generator)
-    advantages = torch.randn(count, generator=generator)
-    targets = torch.randn(count, generator=generator) * 5
-    rewards = torch.ones(count)
-    bootstraps = (torch.rand(count, generator=generator) > 0.3).float()
-    return obs, next_obs, actions, advantages, targets, rewards, bootstraps
+    obs = torch.randn(LANES, count, 4, generator=generator)
+    next_obs = torch.randn(LANES, count, 4, generator=generator)
+    actions = torch.randint(0, 2, (LANES, count), generator=generator)
+    advantages = torch.randn(LANES, count, generator=generator)
+    targets = torch.randn(LANES, count, generator=generator) * 5
+    rewards = torch.ones(LANES, count)
+    bootstraps = (torch.rand(LANES, count, generator=generator) > 0.3).float()
+    weights = torch.full((LANES, count), 1.0 / count)
+    weights[2, 4:] = 0.0
+    weights[2, :4] = 0.25
+    return obs, next_obs, actions, advantages, targets, rewards, bootstraps, weights
+
+
+def make(spec, seed):
+    return ActorCritic(spec, 4, 2, seeds=[seed, seed + 10, seed + 20])
 
 
 def region(net, name):
@@ -48,34 +59,39 @@ def region(net, name):
     if part is None:
         return slice(0, 0)
     start = part.weights[0].storage_offset()
-    return slice(start, start + MLP.parameter_count(part.sizes))
+    return slice(start, start + LANES * MLP.parameter_count(part.sizes))
+
+
+def lane_mean(values, weights):
+    return (values * weights).sum(1)
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
 def test_policy_gradient_matches_autograd_and_reaches_only_the_actor(layout):
-    net = ActorCritic(LAYOUTS[layout], 4, 2, seed=1)
-    obs, _, actions, advantages, *_ = batch(net)
+    net = make(LAYOUTS[layout], 1)
+    obs, _, actions, advantages, *_, weights = batch(net)
     twin, theta = twin_with_autograd(net)
-    reference = -(torch.log_softmax(twin.logits(obs), 1).gather(1, actions[:, None]).squeeze(1) * advantages).mean()
-    expected, = torch.autograd.grad(reference, theta)
+    chosen = torch.log_softmax(twin.logits(obs), 2).gather(2, actions[..., None]).squeeze(2)
+    reference = -lane_mean(chosen * advantages, weights)
+    expected, = torch.autograd.grad(reference.sum(), theta)
     net.gradients.zero_()
-    loss = net.policy_loss_backward(obs, actions, advantages)
-    assert loss == pytest.approx(reference.item(), rel=1e-5)
+    loss = net.policy_loss_backward(obs, actions, advantages, weights)
+    torch.testing.assert_close(loss, reference.detach(), rtol=1e-5, atol=1e-7)
     torch.testing.assert_close(net.gradients, expected, rtol=1e-5, atol=1e-6)
     assert net.gradients[region(net, "critic_head")].eq(0).all()
-    assert net.gradients[net.actor_slice].abs().sum() > 0
+    assert (net.by_lane(net.gradients).abs().sum(1) > 0).all()
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
 def test_value_gradient_matches_autograd_and_reaches_only_the_critic(layout):
-    net = ActorCritic(LAYOUTS[layout], 4, 2, seed=2)
-    obs, _, _, _, targets, *_ = batch(net)
+    net = make(LAYOUTS[layout], 2)
+    obs, _, _, _, targets, *_, weights = batch(net)
     twin, theta = twin_with_autograd(net)
-    reference = ((twin.values(obs) - targets) ** 2).mean()
-    expected, = torch.autograd.grad(reference, theta)
+    reference = lane_mean((twin.values(obs) - targets) ** 2, weights)
+    expected, = torch.autograd.grad(reference.sum(), theta)
     net.gradients.zero_()
-    loss = net.value_loss_backward(obs, targets)
-    assert loss == pytest.approx(reference.item(), rel=1e-5)
+    loss = net.value_loss_backward(obs, targets, weights)
+    torch.testing.assert_close(loss, reference.detach(), rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(net.gradients, expected, rtol=1e-5, atol=1e-6)
     assert net.gradients[region(net, "actor_head")].eq(0).all()
 
@@ -84,38 +100,61 @@ def test_value_gradient_matches_autograd_and_reaches_only_the_critic(layout):
 @pytest.mark.parametrize("layout", ["split", "shared_lower"])
 def test_two_input_gradient_matches_autograd(layout, residual):
     spec = LAYOUTS[layout].replace(target="two_input")
-    net = ActorCritic(spec, 4, 2, seed=3)
-    obs, next_obs, _, _, _, rewards, bootstraps = batch(net)
+    net = make(spec, 3)
+    obs, next_obs, _, _, _, rewards, bootstraps, weights = batch(net)
     twin, theta = twin_with_autograd(net)
     next_values = twin.values(next_obs)
     if not residual:
         next_values = next_values.detach()
-    reference = ((rewards + 0.99 * bootstraps * next_values - twin.values(obs)) ** 2).mean()
-    expected, = torch.autograd.grad(reference, theta)
+    reference = lane_mean((rewards + 0.99 * bootstraps * next_values - twin.values(obs)) ** 2, weights)
+    expected, = torch.autograd.grad(reference.sum(), theta)
     net.gradients.zero_()
-    loss = net.td_loss_backward(obs, next_obs, rewards, bootstraps, 0.99, residual=residual)
-    assert loss == pytest.approx(reference.item(), rel=1e-5)
+    loss = net.td_loss_backward(obs, next_obs, rewards, bootstraps, weights, 0.99, residual=residual)
+    torch.testing.assert_close(loss, reference.detach(), rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(net.gradients, expected, rtol=1e-5, atol=1e-6)
 
 
 def test_residual_gradient_differs_from_semi_gradient():
-    net = ActorCritic(get_spec("OSTWO-H"), 4, 2, seed=3)
-    obs, next_obs, _, _, _, rewards, bootstraps = batch(net)
-    net.td_loss_backward(obs, next_obs, rewards, bootstraps, 0.99, residual=True)
+    net = make(get_spec("OSTWO-H"), 3)
+    obs, next_obs, _, _, _, rewards, bootstraps, weights = batch(net)
+    net.td_loss_backward(obs, next_obs, rewards, bootstraps, weights, 0.99, residual=True)
     residual = net.gradients.clone()
-    net.td_loss_backward(obs, next_obs, rewards, bootstraps, 0.99, residual=False)
+    net.td_loss_backward(obs, next_obs, rewards, bootstraps, weights, 0.99, residual=False)
     assert not torch.allclose(residual[net.critic_slice], net.gradients[net.critic_slice])
 
 
+def test_padding_rows_do_not_change_a_lanes_gradient():
+    spec = get_spec("OSPL-A")
+    net = make(spec, 4)
+    obs, _, actions, advantages, targets, *_, weights = batch(net)
+    net.policy_loss_backward(obs, actions, advantages, weights)
+    padded = net.by_lane(net.gradients)[2]
+    obs[2, 4:] = 1e3  # garbage in the padding of lane 2
+    actions[2, 4:] = 1 - actions[2, 4:]
+    net.policy_loss_backward(obs, actions, advantages, weights)
+    torch.testing.assert_close(net.by_lane(net.gradients)[2], padded, rtol=1e-6, atol=1e-7)
+
+
+def test_a_lane_never_sees_another_lanes_data():
+    spec = get_spec("OSHA-A")
+    net = make(spec, 5)
+    obs, _, actions, advantages, targets, *_, weights = batch(net)
+    net.value_loss_backward(obs, targets, weights)
+    first = net.by_lane(net.gradients)[0]
+    obs[1:] = torch.nan  # poison every other lane
+    net.value_loss_backward(obs, targets, weights)
+    assert torch.equal(net.by_lane(net.gradients)[0], first)
+
+
 def test_split_network_shares_nothing():
-    net = ActorCritic(get_spec("OSPL-A"), 4, 2, seed=0)
+    net = make(get_spec("OSPL-A"), 0)
     assert net.trunk is None
     assert net.actor_slice.stop == net.critic_slice.start
     assert net.actor_head.sizes == (4, 32, 32, 2) and net.critic_head.sizes == (4, 32, 32, 1)
 
 
 def test_shared_network_value_head_sits_on_the_logits():
-    net = ActorCritic(get_spec("OSHA-A"), 4, 2, seed=0)
+    net = make(get_spec("OSHA-A"), 0)
     assert net.actor_head is None
     assert net.trunk.sizes == (4, 32, 64, 256, 2) and not net.trunk.activate_output
     assert net.critic_head.sizes == (2, 1)
@@ -126,32 +165,33 @@ def test_shared_network_value_head_sits_on_the_logits():
 
 
 def test_shared_lower_network_shares_exactly_its_first_layer():
-    net = ActorCritic(get_spec("OSTWO-H-SL"), 4, 2, seed=0)
+    net = make(get_spec("OSTWO-H-SL"), 0)
     assert net.trunk.sizes == (4, 16) and net.trunk.activate_output
     assert net.actor_head.sizes == (16, 32, 32, 2) and net.critic_head.sizes == (16, 32, 32, 1)
-    shared = set(range(net.parameters.numel()))
-    actor = set(range(*net.actor_slice.indices(net.parameters.numel())))
-    critic = set(range(*net.critic_slice.indices(net.parameters.numel())))
+    count = net.parameters.numel()
+    shared = set(range(count))
+    actor = set(range(*net.actor_slice.indices(count)))
+    critic = set(range(*net.critic_slice.indices(count)))
     trunk = region(net, "trunk")
     assert actor & critic == set(range(trunk.start, trunk.stop))
-    assert trunk.stop - trunk.start == 4 * 16 + 16
+    assert trunk.stop - trunk.start == LANES * (4 * 16 + 16)
     assert actor | critic == shared
 
 
 def test_critic_loss_moves_the_shared_logits_in_the_2019_shared_network():
-    net = ActorCritic(get_spec("OSHA-A"), 4, 2, seed=0)
-    obs, _, _, _, targets, *_ = batch(net)
+    net = make(get_spec("OSHA-A"), 0)
+    obs, _, _, _, targets, *_, weights = batch(net)
     net.gradients.zero_()
-    net.value_loss_backward(obs, targets)
+    net.value_loss_backward(obs, targets, weights)
     logits_layer = net.trunk.weight_grads[-1]
-    assert logits_layer.abs().sum() > 0
+    assert (logits_layer.abs().sum((1, 2)) > 0).all()
 
 
 def test_glorot_uniform_initialisation():
-    net = ActorCritic(get_spec("OSPL3L-A"), 4, 2, seed=0)
+    net = make(get_spec("OSPL3L-A"), 0)
     for part in (net.actor_head, net.critic_head):
         for weight, bias in zip(part.weights, part.biases):
-            fan_in, fan_out = weight.shape
+            fan_in, fan_out = weight.shape[1:]
             limit = math.sqrt(6.0 / (fan_in + fan_out))
             assert weight.abs().max() <= limit
             assert weight.abs().max() > 0.8 * limit or weight.numel() < 10
@@ -159,25 +199,30 @@ def test_glorot_uniform_initialisation():
 
 
 def test_he_normal_initialisation_is_the_head_variant():
-    net = ActorCritic(get_spec("OSPL3L-A").replace(quirks={"init": "he_normal"}), 4, 2, seed=0)
-    weight = net.actor_head.weights[2]  # 32 x 256
+    net = make(get_spec("OSPL3L-A").replace(quirks={"init": "he_normal"}), 0)
+    weight = net.actor_head.weights[2][0]  # 32 x 256
     std = math.sqrt(2.0 / 32)
     assert weight.std().item() == pytest.approx(std, rel=0.1)
     assert weight.abs().max() <= 2 * std / 0.87962566103423978 + 1e-6
 
 
 def test_initialisation_depends_only_on_the_seed():
-    first = ActorCritic(get_spec("BSHA-A"), 4, 2, seed=7).parameters
-    assert torch.equal(first, ActorCritic(get_spec("BSHA-A"), 4, 2, seed=7).parameters)
-    assert not torch.equal(first, ActorCritic(get_spec("BSHA-A"), 4, 2, seed=8).parameters)
+    spec = get_spec("BSHA-A")
+    def lanes(seeds):
+        net = ActorCritic(spec, 4, 2, seeds=seeds)
+        return net.by_lane(net.parameters)
+    first = lanes([7, 8])
+    assert torch.equal(first[0], lanes([7])[0])
+    assert torch.equal(first[0], lanes([3, 9, 7])[2])
+    assert not torch.equal(first[0], first[1])
 
 
 def test_leaky_relu_slope_is_tensorflows():
     spec = get_spec("BSHA-A")
-    net = ActorCritic(spec, 4, 2, seed=0)
+    net = make(spec, 0)
     z = torch.tensor([[-1.0, 2.0]])
     assert net.trunk.activation.forward(z).tolist() == [[pytest.approx(-0.2), 2.0]]
-    torch_default = ActorCritic(spec.replace(quirks={"leaky_relu_slope": 0.01}), 4, 2, seed=0)
+    torch_default = make(spec.replace(quirks={"leaky_relu_slope": 0.01}), 0)
     assert torch_default.trunk.activation.forward(z).tolist() == [[pytest.approx(-0.01), 2.0]]
 
 
@@ -203,10 +248,10 @@ def test_two_optimisers_keep_separate_state_on_a_shared_trunk():
     from acteach.networks import actor_optimizer, critic_optimizer
 
     spec = get_spec("BSHA-A")
-    net = ActorCritic(spec, 4, 2, seed=0)
+    net = make(spec, 0)
     actor, critic = actor_optimizer(net, spec), critic_optimizer(net, spec)
-    obs, _, actions, advantages, targets, *_ = batch(net)
-    net.policy_loss_backward(obs, actions, advantages)
+    obs, _, actions, advantages, targets, *_, weights = batch(net)
+    net.policy_loss_backward(obs, actions, advantages, weights)
     actor.step()
     assert actor.steps == 1 and critic.steps == 0 and critic.m.abs().sum() == 0
     assert actor.parameters.data_ptr() == net.parameters.data_ptr()

@@ -1,7 +1,9 @@
+from types import SimpleNamespace
+
+import numpy as np
 import torch
 
-from acteach.algorithms import Episode, make_agent
-from acteach.envs import make_env
+from acteach.algorithms import Player, make_agent
 from acteach.returns import bootstrap_targets
 from acteach.specs import get_spec
 from acteach.strategies import (advantage_from_stored_values, advantage_from_targets, advantage_from_trajectory_states,
@@ -14,12 +16,15 @@ GAMMA = 0.99
 def played_trajectory(seed=4):
     """One real CartPole-v0 episode under a freshly initialised policy, and that agent's critic."""
     spec = get_spec("BBSPL-A")
-    env = make_env(spec.env_id)
-    net, _, _ = make_agent(spec, seed, env)
-    episode = Episode(0, seed, env)
-    while not episode.step(env, [0.5, 0.5]):
+    net, _, _ = make_agent(spec, [seed, seed + 1])
+    player = Player(spec, lanes=2, slots=1)
+    player.start(0, seed, 0)
+    moving = np.array([True, False])
+    while not len(player.step(net, moving)):
         pass
-    return episode.transitions(spec), net.values
+    rows = player.episode(0).rows(spec)
+    data = SimpleNamespace(**{name: torch.from_numpy(column) for name, column in rows.items()})
+    return data, lambda states: net.values(torch.stack((states, states)))[0]
 
 
 def test_trajectory_really_ended():

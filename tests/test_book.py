@@ -1,0 +1,242 @@
+"""The book builds without a single warning, and every page of it renders in a real browser.
+
+The build runs ``jupyter-book build <repo> -W --keep-going --all`` into ``<repo>/_build/html``, once per test
+session. Unless ``ACTEACH_QUICK`` is already set, the notebooks execute in their quick mode (``ACTEACH_QUICK=1``)
+so that the check stays fast; ``ACTEACH_QUICK=0 pytest tests/test_book.py`` builds the full book.
+
+The browser check serves ``_build/html`` on 127.0.0.1 and opens every page of ``_toc.yml`` in headless Chromium
+(Debian's ``/usr/bin/chromium``; ``apt-get install chromium``). On each page: the console shows no error, no
+request leaves the local server (the book must not depend on the network), every equation is typeset by the local
+MathJax without a TeX error, and every image has loaded. A full-page screenshot of each page is saved to
+``_build/screenshots/<page>.png``.
+"""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+BUILD = REPO / "_build"
+HTML = BUILD / "html"
+SCREENSHOTS = BUILD / "screenshots"
+BUILD_LOG = BUILD / "book-build.log"
+LOG_TAIL_LINES = 80
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+PAGE_TIMEOUT_MS = 30_000
+
+MATH_IN_MARKDOWN = re.compile(r"\$\$|\$[^$\s][^$\n]*\$|\{math\}|\\begin\{")
+CODE_FENCE = re.compile(r"^(`{3,}|~{3,})(?![`~]*\{).*?^\1[ \t]*$", re.S | re.M)
+"""A fenced code block (not a ```{directive}, whose body may hold math)."""
+INLINE_CODE = re.compile(r"`[^`\n]+`")
+
+
+def toc_pages() -> list[str]:
+    """Every page of ``_toc.yml`` (root, chapters and their sections, at any depth), without file extension."""
+    toc = yaml.safe_load((REPO / "_toc.yml").read_text(encoding="utf-8"))
+    pages = [toc["root"]]
+
+    def walk(entries) -> None:
+        for entry in entries or []:
+            if "file" in entry:
+                pages.append(entry["file"])
+            walk(entry.get("sections"))
+            walk(entry.get("chapters"))
+
+    walk(toc.get("chapters"))
+    for part in toc.get("parts") or []:
+        walk(part.get("chapters"))
+    return [str(Path(page).with_suffix("")) if Path(page).suffix in (".md", ".ipynb") else page for page in pages]
+
+
+def page_source(page: str) -> Path:
+    for suffix in (".md", ".ipynb"):
+        candidate = REPO / f"{page}{suffix}"
+        if candidate.exists():
+            return candidate
+    raise FileNotFoundError(f"no .md or .ipynb source for TOC page {page!r}")
+
+
+def source_has_math(page: str) -> bool:
+    """Whether the page's Markdown (a .md file, or a notebook's Markdown cells) contains math."""
+    source = page_source(page)
+    if source.suffix == ".ipynb":
+        cells = json.loads(source.read_text(encoding="utf-8"))["cells"]
+        text = "\n".join("".join(cell["source"]) for cell in cells if cell["cell_type"] == "markdown")
+    else:
+        text = source.read_text(encoding="utf-8")
+    text = CODE_FENCE.sub("", text)
+    text = INLINE_CODE.sub("", text)
+    return bool(MATH_IN_MARKDOWN.search(text))
+
+
+def jupyter_book_command() -> list[str]:
+    beside = Path(sys.executable).with_name("jupyter-book")
+    if beside.exists():
+        return [str(beside)]
+    found = shutil.which("jupyter-book")
+    if found:
+        return [found]
+    return [sys.executable, "-c", "from jupyter_book.cli.main import main; main()"]
+
+
+@dataclass
+class Build:
+    returncode: int
+    log: str
+
+    def tail(self) -> str:
+        return "\n".join(self.log.splitlines()[-LOG_TAIL_LINES:])
+
+
+@pytest.fixture(scope="session")
+def book() -> Build:
+    """Build the book once; fail (with the end of the build log) if the build fails or warns."""
+    BUILD.mkdir(exist_ok=True)
+    env = dict(os.environ)
+    env.setdefault("ACTEACH_QUICK", "1")
+    command = [*jupyter_book_command(), "build", str(REPO), "-W", "--keep-going", "--all"]
+    completed = subprocess.run(command, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                               text=True, check=False)
+    BUILD_LOG.write_text(completed.stdout, encoding="utf-8")
+    build = Build(completed.returncode, completed.stdout)
+    if build.returncode != 0:
+        pytest.fail(f"jupyter-book build failed (exit {build.returncode}); full log in {BUILD_LOG}; "
+                    f"last {LOG_TAIL_LINES} lines:\n{build.tail()}", pytrace=False)
+    return build
+
+
+def test_book_builds(book: Build) -> None:
+    assert book.returncode == 0, book.tail()
+    assert not re.search(r"\bWARNING\b", book.log), f"the build printed warnings:\n{book.tail()}"
+    missing = [page for page in toc_pages() if not (HTML / f"{page}.html").is_file()]
+    assert not missing, f"TOC pages without an HTML file in {HTML}: {missing}"
+    repository = yaml.safe_load((REPO / "_config.yml").read_text(encoding="utf-8"))["repository"]["url"]
+    for page in toc_pages():
+        html = (HTML / f"{page}.html").read_text(encoding="utf-8")
+        for what, marker in (("download button", "btn-download-source-button"),
+                             ("repository button", f'href="{repository}"'),
+                             ("issues button", f'href="{repository}/issues/new')):
+            assert marker in html, f"{page}.html has no {what} ({marker!r})"
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, format, *args) -> None:  # noqa: A002 - the base class's signature
+        pass
+
+
+@pytest.fixture(scope="module")
+def server(book: Build):
+    """``_build/html`` over HTTP on a free port of 127.0.0.1; yields the base URL."""
+    handler = functools.partial(_QuietHandler, directory=str(HTML))
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{httpd.server_address[1]}"
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+        thread.join(timeout=10)
+
+
+WAIT_FOR_IMAGES = """
+async () => {
+  const images = Array.from(document.images);
+  await Promise.all(images.map((img) => {
+    img.loading = "eager";
+    if (img.complete) return null;
+    return new Promise((resolve) => {
+      img.addEventListener("load", resolve, {once: true});
+      img.addEventListener("error", resolve, {once: true});
+      setTimeout(resolve, 10000);
+    });
+  }));
+  return images.filter((img) => !(img.complete && img.naturalWidth > 0)).map((img) => img.currentSrc || img.src);
+}
+"""
+
+MATH_REPORT = """
+async () => {
+  await MathJax.startup.promise;
+  const math = Array.from(document.querySelectorAll(".math"));
+  return {
+    containers: document.querySelectorAll("mjx-container").length,
+    errors: Array.from(document.querySelectorAll("mjx-merror")).map((node) => node.textContent),
+    untypeset: math.filter((node) => !node.querySelector("mjx-container"))
+                   .map((node) => node.textContent.slice(0, 80)),
+  };
+}
+"""
+
+
+def test_pages_render_in_browser(server: str) -> None:
+    if not CHROMIUM.exists():
+        pytest.fail(f"{CHROMIUM} not found: apt-get install chromium", pytrace=False)
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        pytest.fail("playwright is not installed: pip install playwright", pytrace=False)
+
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    problems: list[str] = []
+    current = {"page": "(none)"}
+
+    def report(kind: str, text: str) -> None:
+        problems.append(f"{current['page']}: {kind}: {text}")
+
+    def local_only(route) -> None:
+        if route.request.url.startswith(server + "/"):
+            route.continue_()
+        else:
+            report("request outside the book", route.request.url)
+            route.abort()
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            context = browser.new_context(viewport={"width": 1280, "height": 900})
+            context.route("**/*", local_only)
+            page = context.new_page()
+            page.set_default_timeout(PAGE_TIMEOUT_MS)
+            page.on("console", lambda message: report("console error", message.text)
+                    if message.type == "error" else None)
+            page.on("pageerror", lambda error: report("page error", str(error)))
+            page.on("requestfailed", lambda request: report("request failed",
+                                                            f"{request.url} ({request.failure})"))
+            for name in toc_pages():
+                current["page"] = name
+                response = page.goto(f"{server}/{name}.html", wait_until="load")
+                if response is None or response.status != 200:
+                    report("HTTP status", str(None if response is None else response.status))
+                    continue
+                page.wait_for_function("window.MathJax && MathJax.startup && MathJax.startup.promise")
+                math = page.evaluate(MATH_REPORT)
+                if source_has_math(name) and math["containers"] == 0:
+                    report("math", "the source has math but no equation was typeset (no mjx-container)")
+                for error in math["errors"]:
+                    report("TeX error", error)
+                for text in math["untypeset"]:
+                    report("math not typeset", text)
+                for source in page.evaluate(WAIT_FOR_IMAGES):
+                    report("image not loaded", source)
+                page.screenshot(path=str(SCREENSHOTS / f"{Path(name).name}.png"), full_page=True)
+        finally:
+            browser.close()
+
+    assert not problems, "problems in the rendered book:\n" + "\n".join(problems)

@@ -1,0 +1,58 @@
+"""A run is a function of (spec, seed): the same bits when rerun, beside any other runs, on any x86-64 CPU."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from acteach.algorithms import train
+from acteach.cpu import PINNED_ENVIRONMENT
+from acteach.specs import get_spec
+
+SHORT = {
+    "batch": get_spec("BBSPL-A").replace(max_epoch=3, batch_size=400, critic_steps=10),
+    "online": get_spec("OSHA-A").replace(max_epoch=2, stage_size=10),
+    "two_input": get_spec("OSTWO-H").replace(max_epoch=2, stage_size=10),
+}
+
+# An AVX2-only CPU, simulated on an AVX-512 machine: MKL, oneDNN and numpy are kept from AVX-512 code paths.
+SIMULATED_AVX2 = {"MKL_ENABLE_INSTRUCTIONS": "AVX2", "ONEDNN_MAX_CPU_ISA": "AVX2",
+                  "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+
+
+@pytest.mark.parametrize("kind", SHORT)
+def test_rerun_in_the_same_process_is_bit_identical(kind):
+    first = [run.result_hash() for run in train(SHORT[kind], [0, 1])]
+    assert first == [run.result_hash() for run in train(SHORT[kind], [0, 1])]
+    assert first[0] != first[1]
+
+
+@pytest.mark.parametrize("kind", SHORT)
+def test_a_run_does_not_depend_on_what_runs_beside_it(kind):
+    together = {run.seed: run.result_hash() for run in train(SHORT[kind], [4, 0, 7, 1, 2])}
+    assert together[0] == train(SHORT[kind], [0])[0].result_hash()
+    assert together[7] == train(SHORT[kind], [7, 3])[0].result_hash()
+
+
+def hashes_in_subprocess(environment: dict[str, str]) -> dict[str, list[str]]:
+    script = ("import json\n"
+              "from acteach.algorithms import train\n"
+              "from tests.test_determinism import SHORT\n"
+              "print(json.dumps({kind: [r.result_hash() for r in train(spec, [0, 3])] for kind, spec in SHORT.items()}))\n")
+    env = {name: value for name, value in os.environ.items()
+           if name not in PINNED_ENVIRONMENT and name not in SIMULATED_AVX2}
+    env.update(environment)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    output = subprocess.run([sys.executable, "-c", script], env=env, cwd=root, check=True, capture_output=True,
+                            text=True).stdout
+    return json.loads(output.splitlines()[-1])
+
+
+def test_pinned_runs_are_identical_on_an_avx512_cpu_and_a_simulated_avx2_cpu():
+    pinned = hashes_in_subprocess(PINNED_ENVIRONMENT)
+    simulated = hashes_in_subprocess({**PINNED_ENVIRONMENT, **SIMULATED_AVX2})
+    assert pinned == simulated
+    assert pinned == {kind: [run.result_hash() for run in train(spec, [0, 3])] for kind, spec in SHORT.items()}, (
+        "this test process is not on the pinned path")
