@@ -177,10 +177,17 @@ def _group(todo: list[tuple[ExperimentSpec, int]], workers: int) -> list[tuple[E
 
 
 def _expected_cost(spec: ExperimentSpec) -> float:
-    """A rough measure of a run's work, to start the longest first."""
+    """Rough seconds per seed, five seeds side by side on one core, to start the longest work first.
+
+    The constants were fitted to the eight experiments on a 2-core x86-64 machine; only the order they give
+    matters. Online runs are taken to average 85 steps per episode.
+    """
+    width = sum(spec.hidden) / 100
     if spec.algorithm == "batch":
-        return spec.max_epoch * spec.batch_size * (1 + spec.critic_steps / 40)
-    return spec.max_epoch * spec.stage_size * 150.0 * (1 + spec.critic_steps / spec.batch_size)
+        critic_step = 0.6e-3 + spec.batch_size * 2e-6 * width
+        return spec.max_epoch * (spec.batch_size * 25e-6 + spec.critic_steps * critic_step) / 5
+    per_step = 100e-6 + (1 + spec.critic_steps) / spec.batch_size * 400e-6 * max(1.0, width)
+    return spec.max_epoch * spec.stage_size * 85 * per_step / 5
 
 
 _worker_queue = None

@@ -1,0 +1,47 @@
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from acteach.plots import mean_band, metric_matrix, plot_comparison, plot_experiment  # noqa: E402
+from acteach.results import ExperimentResults  # noqa: E402
+from acteach.specs import get_spec  # noqa: E402
+from tests.test_results import run_with  # noqa: E402
+
+
+def experiment(tag="BMCSP-A"):
+    runs = [run_with([10, 50, 120, 190, 200], seed=0), run_with([10, 30, 60], seed=1, diverged_at=3),
+            run_with([20, 60, 150, 200, 200], seed=2)]
+    return ExperimentResults(get_spec(tag), runs)
+
+
+def test_metric_matrix_pads_runs_that_stopped():
+    matrix = metric_matrix(experiment(), "average_return")
+    assert matrix.shape == (3, 5) and np.isnan(matrix[1, 3:]).all()
+    assert metric_matrix(experiment(), "env_steps")[0].tolist() == [1, 2, 3, 4, 5]
+    with pytest.raises(ValueError, match="metric must be one of"):
+        metric_matrix(experiment(), "entropy")
+
+
+def test_mean_band_brackets_the_mean_and_is_seeded():
+    mean, low, high = mean_band(metric_matrix(experiment(), "average_return"))
+    assert mean[0] == pytest.approx(40 / 3) and mean[4] == pytest.approx(200)
+    assert (low <= mean + 1e-9).all() and (mean <= high + 1e-9).all()
+    assert np.array_equal(low, mean_band(metric_matrix(experiment(), "average_return"))[1])
+
+
+def test_plot_experiment_draws_three_panels_with_per_seed_lines():
+    figure = plot_experiment(experiment())
+    axes = figure.axes
+    assert [axis.get_ylabel() for axis in axes] == ["average return", "actor loss", "critic loss"]
+    assert len(axes[0].lines) == 3 + 1 + 1  # seeds, mean, solved line
+
+
+def test_plot_comparison_against_environment_steps():
+    figure = plot_comparison([experiment("BMCSP-A"), experiment("OSPL-A")], x="env_steps")
+    assert figure.axes[0].get_xlabel() == "environment steps"
+    assert [line.get_label() for line in figure.axes[0].lines[:2]] == ["BMCSP-A", "OSPL-A"]
+    with pytest.raises(ValueError, match="x must be"):
+        plot_comparison([experiment()], x="time")
