@@ -36,13 +36,17 @@ def mean_band(matrix: np.ndarray, confidence: float = 0.95, resamples: int = 200
         return np.nanmean(matrix, axis=0), low, high
 
 
+def _panels(axes, count: int):
+    """The figure and one axis per metric: new ones, or the caller's."""
+    if axes is None:
+        figure, grid = plt.subplots(1, count, figsize=(4.2 * count, 3.4), squeeze=False)
+        return figure, grid[0]
+    return axes[0].figure, axes
+
+
 def plot_experiment(results: ExperimentResults, metrics: Sequence[str] = tuple(METRICS), axes=None):
     """One panel per metric for one experiment; returns the figure."""
-    if axes is None:
-        figure, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.4), squeeze=False)
-        axes = axes[0]
-    else:
-        figure = axes[0].figure
+    figure, axes = _panels(axes, len(metrics))
     for axis, metric in zip(axes, metrics):
         matrix = metric_matrix(results, metric)
         epochs = np.arange(1, matrix.shape[1] + 1)
@@ -70,11 +74,7 @@ def plot_comparison(experiments: Sequence[ExperimentResults], metrics: Sequence[
     """
     if x not in ("epoch", "env_steps"):
         raise ValueError(f"x must be 'epoch' or 'env_steps'; got {x!r}")
-    if axes is None:
-        figure, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.4), squeeze=False)
-        axes = axes[0]
-    else:
-        figure = axes[0].figure
+    figure, axes = _panels(axes, len(metrics))
     for axis, metric in zip(axes, metrics):
         for results in experiments:
             mean, low, high = mean_band(metric_matrix(results, metric))

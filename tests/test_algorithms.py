@@ -1,4 +1,5 @@
 import copy
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ from acteach import algorithms
 from acteach.algorithms import (Episode, Player, collect_batches, make_agent, online_chunk, stack_block,
                                 train_batch, train_online, update)
 from acteach.returns import reward_to_go_elementwise
-from acteach.specs import get_spec
+from acteach.specs import CORRECTED, SPECS, get_spec
 
 
 def small(tag, **changes):
@@ -227,3 +228,15 @@ def test_progress_counts_every_epoch_once():
     train_batch(small("BBSPL-A", max_epoch=6, batch_size=200, critic_lr=1e30, actor_lr=1e30), [0, 1],
                 on_epoch=counted.append)
     assert sum(counted) == 12
+
+
+@pytest.mark.parametrize("tag", list(SPECS) + ["OSTWO-H-SL"])
+@pytest.mark.parametrize("quirks", ["2019", "corrected"])
+def test_every_experiment_trains_with_2019_and_corrected_behaviour(tag, quirks):
+    spec = get_spec(tag).quick().replace(max_epoch=2)
+    if quirks == "corrected":
+        spec = spec.replace(quirks=dataclasses.replace(CORRECTED, refresh_targets=True, normalize_advantage=True))
+    results = (train_batch if spec.algorithm == "batch" else train_online)(spec, [0, 1])
+    for result in results:
+        assert result.epochs == 2 and result.diverged_at is None
+        assert all(math.isfinite(value) for value in result.actor_loss + result.critic_loss)

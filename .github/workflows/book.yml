@@ -14,7 +14,9 @@ jobs:
         with:
           python-version: "3.11"
           cache: pip
-          cache-dependency-path: pyproject.toml
+          cache-dependency-path: |
+            pyproject.toml
+            constraints.txt
       - name: Install Chromium for the browser test of the book
         run: sudo apt-get update && sudo apt-get install -y chromium
       - name: Test the package, the notebooks and the book
@@ -38,7 +40,9 @@ jobs:
         with:
           python-version: "3.11"
           cache: pip
-          cache-dependency-path: pyproject.toml
+          cache-dependency-path: |
+            pyproject.toml
+            constraints.txt
       - name: Reproduce the experiments and build the book into _build/html
         run: bash scripts/reproduce.sh
       - uses: actions/upload-pages-artifact@v3
