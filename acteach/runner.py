@@ -191,18 +191,26 @@ def _expected_cost(spec: ExperimentSpec) -> float:
 
 
 _worker_queue = None
+_parent = None
 
 
 def _start_worker(epochs_done) -> None:
-    global _worker_queue
-    _worker_queue = epochs_done
+    global _worker_queue, _parent
+    _worker_queue, _parent = epochs_done, os.getppid()
     cpu.check_pinned()
+
+
+def _epoch_done(epochs: int) -> None:
+    """Report progress; a worker whose parent was killed stops instead of training for nobody."""
+    if os.getppid() != _parent:
+        os._exit(1)
+    _worker_queue.put(epochs)
 
 
 def _train_in_worker(spec: ExperimentSpec, seeds: list[int]) -> list[RunResult]:
     from .algorithms import train
 
-    return train(spec, seeds, on_epoch=_worker_queue.put)
+    return train(spec, seeds, on_epoch=_epoch_done)
 
 
 def _forward_progress(epochs_done, bar, stop: threading.Event) -> None:

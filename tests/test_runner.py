@@ -91,3 +91,17 @@ def test_a_killed_run_keeps_the_runs_that_finished(cache):
     assert load_cached(short, 0) is not None, "the short run did not finish"
     assert not cache_path(long, 0).exists(), "the long run finished before the kill; the test proves nothing"
     assert not [path for path in cache.rglob("*") if path.is_file() and path.suffix != ".json"]
+
+
+def test_workers_of_a_killed_run_stop(cache):
+    command = [sys.executable, "-m", "acteach", "run", "OSHA-A", "--seeds", "0", "--workers", "1"]
+    process = subprocess.Popen(command, env=dict(os.environ, ACTEACH_CACHE=str(cache)),
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(8)  # the worker is training by now
+    children = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True).stdout.split()
+    process.kill()
+    process.wait()
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and any(Path(f"/proc/{pid}").exists() for pid in children):
+        time.sleep(0.2)
+    assert children and not any(Path(f"/proc/{pid}").exists() for pid in children)
