@@ -213,7 +213,11 @@ def fit_critic(net: ActorCritic, critic_opt: Adam, data: Transitions, targets: T
 
 
 class BatchCollection:
-    """One lane's episodes for one batch: numbered from ``first``, started while the batch may still need them."""
+    """One lane's episodes for one batch: numbered from ``first``, started while the batch may still need them.
+
+    The leading episodes that have ended are summed once (``settled``, ``settled_steps``): only the few after
+    them are looked at on every step.
+    """
 
     def __init__(self, lane: int, seed: int, first: int, batch_size: int, slots: int) -> None:
         self.lane, self.seed, self.first, self.batch_size = lane, seed, first, batch_size
@@ -222,14 +226,16 @@ class BatchCollection:
         self.started: list[int] = []         # episode numbers in order
         self.slot_of: dict[int, int] = {}    # running episode -> slot
         self.finished: dict[int, Episode] = {}
+        self.settled = 0                     # started[:settled] have all ended ...
+        self.settled_steps = 0               # ... and hold this many transitions
 
-    def lengths(self, player: Player) -> list[int]:
-        return [len(self.finished[number]) if number in self.finished else int(player.length[self.slot_of[number]])
-                for number in self.started]
+    def _length(self, player: Player, number: int) -> int:
+        return len(self.finished[number]) if number in self.finished else int(player.length[self.slot_of[number]])
 
     def fill(self, player: Player) -> None:
         """Start episodes while the episodes started so far might not fill the batch."""
-        while self.free and sum(self.lengths(player)) < self.batch_size:
+        while self.free and self.settled_steps + sum(self._length(player, number)
+                                                     for number in self.started[self.settled:]) < self.batch_size:
             number = self.first + len(self.started)
             slot = self.free.pop()
             player.start(slot, self.seed, number)
@@ -244,15 +250,24 @@ class BatchCollection:
 
     def drop_unneeded(self, player: Player) -> None:
         """Stop episodes that start after the batch is already full, whatever their length turns out to be."""
-        before = 0
-        for index, (number, length) in enumerate(zip(self.started, self.lengths(player))):
-            if before >= self.batch_size:
-                for late in self.started[index:]:
-                    if late in self.slot_of:
-                        self.free.append(self.slot_of.pop(late))
-                del self.started[index:]
+        while self.settled < len(self.started) and self.started[self.settled] in self.finished:
+            self.settled_steps += len(self.finished[self.started[self.settled]])
+            self.settled += 1
+            if self.settled_steps >= self.batch_size:
+                self._drop_from(self.settled)
                 return
-            before += length
+        before = self.settled_steps
+        for index in range(self.settled, len(self.started)):
+            if before >= self.batch_size:
+                self._drop_from(index)
+                return
+            before += self._length(player, self.started[index])
+
+    def _drop_from(self, index: int) -> None:
+        for late in self.started[index:]:
+            if late in self.slot_of:
+                self.free.append(self.slot_of.pop(late))
+        del self.started[index:]
 
     def episodes(self) -> list[Episode]:
         """The episodes that make the batch: all started ones once every one of them has ended."""

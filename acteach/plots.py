@@ -39,13 +39,25 @@ def mean_band(matrix: np.ndarray, confidence: float = 0.95, resamples: int = 200
 def _panels(axes, count: int):
     """The figure and one axis per metric: new ones, or the caller's."""
     if axes is None:
-        figure, grid = plt.subplots(1, count, figsize=(4.2 * count, 3.4), squeeze=False)
+        figure, grid = plt.subplots(1, count, figsize=(4.2 * count + 1.2, 3.4), squeeze=False)
         return figure, grid[0]
     return axes[0].figure, axes
 
 
+def _legend(axes, own_figure: bool, fontsize: str) -> None:
+    """On a figure of our own the legend goes right of the last panel, where it hides no curve; in the caller's
+    axes it goes inside the first panel."""
+    if own_figure:
+        handles, labels = axes[0].get_legend_handles_labels()
+        axes[-1].legend(handles, labels, fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                        borderaxespad=0.0)
+    else:
+        axes[0].legend(fontsize=fontsize, loc="best")
+
+
 def plot_experiment(results: ExperimentResults, metrics: Sequence[str] = tuple(METRICS), axes=None):
     """One panel per metric for one experiment; returns the figure."""
+    own_figure = axes is None
     figure, axes = _panels(axes, len(metrics))
     for axis, metric in zip(axes, metrics):
         matrix = metric_matrix(results, metric)
@@ -60,7 +72,7 @@ def plot_experiment(results: ExperimentResults, metrics: Sequence[str] = tuple(M
         axis.set_xlabel("epoch")
         axis.set_ylabel(METRICS[metric])
         axis.set_title(f"{results.spec.tag}: {METRICS[metric]}")
-    axes[0].legend(fontsize="x-small", loc="best")
+    _legend(axes, own_figure, "x-small")
     figure.tight_layout()
     return figure
 
@@ -74,6 +86,7 @@ def plot_comparison(experiments: Sequence[ExperimentResults], metrics: Sequence[
     """
     if x not in ("epoch", "env_steps"):
         raise ValueError(f"x must be 'epoch' or 'env_steps'; got {x!r}")
+    own_figure = axes is None
     figure, axes = _panels(axes, len(metrics))
     for axis, metric in zip(axes, metrics):
         for results in experiments:
@@ -91,6 +104,6 @@ def plot_comparison(experiments: Sequence[ExperimentResults], metrics: Sequence[
         axis.set_xlabel("epoch" if x == "epoch" else "environment steps")
         axis.set_ylabel(METRICS[metric])
         axis.set_title(METRICS[metric])
-    axes[0].legend(fontsize="small", loc="best")
+    _legend(axes, own_figure, "small")
     figure.tight_layout()
     return figure

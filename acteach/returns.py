@@ -30,8 +30,11 @@ def reward_to_go(rewards: Tensor, gamma: float = 1.0) -> Tensor:
     """G = D r, with the discount matrix D[t, k] = gamma^(k-t) for k >= t and 0 below the diagonal.
 
     One matrix-vector product instead of a loop; computed in float64 and returned in ``rewards``' dtype.
+    ``rewards`` is one episode, a 1-D tensor.
     """
-    length = rewards.shape[-1]
+    if rewards.dim() != 1:
+        raise ValueError(f"rewards must be a 1-D tensor (one episode), got shape {tuple(rewards.shape)}")
+    length = rewards.shape[0]
     discounts = _discount_matrix(float(gamma), _capacity(length))[:length, :length]
     return (discounts @ rewards.to(torch.float64)).to(rewards.dtype)
 

@@ -25,6 +25,12 @@ def test_undiscounted_cartpole_return_is_steps_left():
     assert reward_to_go(torch.ones(200)).tolist() == [float(200 - t) for t in range(200)]
 
 
+@pytest.mark.parametrize("shape", [(), (2, 5), (5, 5)])
+def test_reward_to_go_takes_one_episode(shape):
+    with pytest.raises(ValueError, match="1-D tensor"):
+        reward_to_go(torch.ones(shape))
+
+
 @pytest.mark.parametrize("gamma", [1.0, 0.99, 0.9999, 0.95, 0.5])
 @pytest.mark.parametrize("length", [1, 2, 17, 200, 300, 1000])
 def test_reward_to_go_forms_agree(gamma, length):
