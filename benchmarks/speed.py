@@ -20,10 +20,10 @@ from concurrent.futures import ProcessPoolExecutor
 
 SB3_SCRIPT = """
 import sys, time, warnings
-warnings.filterwarnings("ignore")
 import torch
 torch.set_num_threads(1)
 from stable_baselines3 import A2C
+warnings.filterwarnings("ignore")  # after the imports, which set filters of their own
 seed, steps = int(sys.argv[1]), int(sys.argv[2])
 model = A2C("MlpPolicy", "CartPole-v0", n_steps=8, policy_kwargs=dict(net_arch=[32, 32]), seed=seed, device="cpu")
 model.learn(steps)
