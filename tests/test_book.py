@@ -8,7 +8,7 @@ The browser check serves ``_build/html`` on 127.0.0.1 and opens every page of ``
 (Debian's ``/usr/bin/chromium``; ``apt-get install chromium``). On each page: the console shows no error, no
 request leaves the local server (the book must not depend on the network), every equation is typeset by the local
 MathJax without a TeX error, and every image has loaded. A full-page screenshot of each page is saved to
-``_build/screenshots/<page>.png``.
+``_build/screenshots/<folder>-<page>.png`` (``book-intro.png``, ``notebooks-critic_targets.png``, ...).
 """
 
 from __future__ import annotations
@@ -44,6 +44,9 @@ MATH_IN_MARKDOWN = re.compile(r"\$\$|\$[^$\s][^$\n]*\$|\{math\}|\\begin\{")
 CODE_FENCE = re.compile(r"^(`{3,}|~{3,})(?![`~]*\{).*?^\1[ \t]*$", re.S | re.M)
 """A fenced code block (not a ```{directive}, whose body may hold math)."""
 INLINE_CODE = re.compile(r"`[^`\n]+`")
+SPHINX_PROBLEM = re.compile(r"\b(WARNING|ERROR|CRITICAL|SEVERE):")
+"""How Sphinx and docutils report a problem (``file:line: WARNING: ...``). A kernel's own log lines, such as
+ipykernel's ``[IPKernelApp] WARNING | ...`` about its local TCP transport, are not problems of the book."""
 
 
 def toc_pages() -> list[str]:
@@ -123,7 +126,7 @@ def book() -> Build:
 
 def test_book_builds(book: Build) -> None:
     assert book.returncode == 0, book.tail()
-    assert not re.search(r"\bWARNING\b", book.log), f"the build printed warnings:\n{book.tail()}"
+    assert not SPHINX_PROBLEM.search(book.log), f"the build printed warnings:\n{book.tail()}"
     missing = [page for page in toc_pages() if not (HTML / f"{page}.html").is_file()]
     assert not missing, f"TOC pages without an HTML file in {HTML}: {missing}"
     repository = yaml.safe_load((REPO / "_config.yml").read_text(encoding="utf-8"))["repository"]["url"]
@@ -173,7 +176,7 @@ async () => {
 
 MATH_REPORT = """
 async () => {
-  await MathJax.startup.promise;
+  if (window.MathJax) await MathJax.startup.promise;
   const math = Array.from(document.querySelectorAll(".math"));
   return {
     containers: document.querySelectorAll("mjx-container").length,
@@ -225,7 +228,9 @@ def test_pages_render_in_browser(server: str) -> None:
                 if response is None or response.status != 200:
                     report("HTTP status", str(None if response is None else response.status))
                     continue
-                page.wait_for_function("window.MathJax && MathJax.startup && MathJax.startup.promise")
+                # Sphinx loads MathJax only on pages with math.
+                if page.evaluate("() => document.querySelector('script[src*=\"mathjax\"]') !== null"):
+                    page.wait_for_function("window.MathJax && MathJax.startup && MathJax.startup.promise")
                 math = page.evaluate(MATH_REPORT)
                 if source_has_math(name) and math["containers"] == 0:
                     report("math", "the source has math but no equation was typeset (no mjx-container)")
@@ -235,7 +240,7 @@ def test_pages_render_in_browser(server: str) -> None:
                     report("math not typeset", text)
                 for source in page.evaluate(WAIT_FOR_IMAGES):
                     report("image not loaded", source)
-                page.screenshot(path=str(SCREENSHOTS / f"{Path(name).name}.png"), full_page=True)
+                page.screenshot(path=str(SCREENSHOTS / f"{name.replace('/', '-')}.png"), full_page=True)
         finally:
             browser.close()
 
