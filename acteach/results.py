@@ -1,8 +1,9 @@
 """What a run produces, how it is stored, and how the runs of an experiment are summarised.
 
 A run's metrics are the four the 2019 code logged once per epoch (reference section 7): the average return of
-the epoch's episodes, the actor loss and the critic loss before the epoch's update(s), and the cumulative
-number of environment steps. Summaries follow CartPole-v0's definition of solved: an average return of 195.
+the epoch's episodes, the actor loss and the critic loss, and the cumulative number of environment steps. Each
+loss is measured just before the update it drives: the batch agent makes one update per epoch, the online agent
+many, and its epoch logs their mean. Summaries follow CartPole-v0's definition of solved: an average return of 195.
 """
 
 from __future__ import annotations
