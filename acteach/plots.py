@@ -37,11 +37,11 @@ def mean_band(matrix: np.ndarray, confidence: float = 0.95, resamples: int = 200
 
 
 def _panels(axes, count: int):
-    """The figure and one axis per metric: new ones, or the caller's."""
+    """The figure, one axis per metric (new ones, or the caller's), and whether the figure is new."""
     if axes is None:
         figure, grid = plt.subplots(1, count, figsize=(4.2 * count + 1.2, 3.4), squeeze=False)
-        return figure, grid[0]
-    return axes[0].figure, axes
+        return figure, grid[0], True
+    return axes[0].figure, axes, False
 
 
 def _legend(axes, own_figure: bool, fontsize: str) -> None:
@@ -57,8 +57,7 @@ def _legend(axes, own_figure: bool, fontsize: str) -> None:
 
 def plot_experiment(results: ExperimentResults, metrics: Sequence[str] = tuple(METRICS), axes=None):
     """One panel per metric for one experiment; returns the figure."""
-    own_figure = axes is None
-    figure, axes = _panels(axes, len(metrics))
+    figure, axes, own_figure = _panels(axes, len(metrics))
     for axis, metric in zip(axes, metrics):
         matrix = metric_matrix(results, metric)
         epochs = np.arange(1, matrix.shape[1] + 1)
@@ -86,8 +85,7 @@ def plot_comparison(experiments: Sequence[ExperimentResults], metrics: Sequence[
     """
     if x not in ("epoch", "env_steps"):
         raise ValueError(f"x must be 'epoch' or 'env_steps'; got {x!r}")
-    own_figure = axes is None
-    figure, axes = _panels(axes, len(metrics))
+    figure, axes, own_figure = _panels(axes, len(metrics))
     for axis, metric in zip(axes, metrics):
         for results in experiments:
             mean, low, high = mean_band(metric_matrix(results, metric))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
@@ -86,6 +87,19 @@ class RunResult:
                 return epoch
         return None
 
+    def return_at_steps(self, steps: int) -> float | None:
+        """The average return of the epoch in which the run's environment steps reached ``steps``, or None."""
+        return next((value for value, total in zip(self.average_return, self.env_steps) if total >= steps), None)
+
+    def after_solving(self) -> tuple[int, int, float] | None:
+        """From the first epoch at or above 195 to the end: the epochs at or above 195, all those epochs, and the
+        lowest average return among them; None for a run that never reached 195."""
+        first = self.epochs_to_solve()
+        if first is None:
+            return None
+        after = self.average_return[first - 1:]
+        return sum(value >= SOLVED for value in after), len(after), min(after)
+
 
 @dataclass
 class ExperimentResults:
@@ -142,6 +156,40 @@ class ExperimentResults:
             lines.append(f"  {run.seed:>4}  {run.final_return():>12.1f}  "
                          f"{'-' if to_solve is None else to_solve:>13}  {status:>6}")
         return "\n".join(lines)
+
+
+STEP_MILESTONES = (25_000, 50_000, 75_000, 100_000)
+"""Environment-step counts at which the notebooks compare experiments whose epochs mean different amounts."""
+
+
+def returns_at_steps_text(experiments: Sequence[ExperimentResults],
+                          milestones: Sequence[int] = STEP_MILESTONES) -> str:
+    """A table: per experiment and milestone, the mean over runs of :meth:`RunResult.return_at_steps`, with
+    "(k of n)" where only k of the n runs took that many steps, and "-" where none did."""
+    lines = [f"{'':<13}" + "".join(f"{f'{steps:,} steps':>17}" for steps in milestones)]
+    for experiment in experiments:
+        cells = []
+        for steps in milestones:
+            values = [value for value in (run.return_at_steps(steps) for run in experiment.runs) if value is not None]
+            cell = f"{sum(values) / len(values):.1f}" if values else "-"
+            if values and len(values) < len(experiment.runs):
+                cell += f" ({len(values)} of {len(experiment.runs)})"
+            cells.append(cell)
+        lines.append(f"{experiment.spec.tag:<13}" + "".join(f"{cell:>17}" for cell in cells))
+    return "\n".join(lines)
+
+
+def after_solving_text(experiments: Sequence[ExperimentResults]) -> str:
+    """A table: per experiment and seed, :meth:`RunResult.after_solving` as "held/epochs lowest" ("-": never 195).
+    The experiments share the seeds of the first one."""
+    lines = [f"{'':<13}" + "".join(f"{f'seed {seed}':>15}" for seed in experiments[0].seeds)]
+    for experiment in experiments:
+        cells = []
+        for run in experiment.runs:
+            after = run.after_solving()
+            cells.append("-" if after is None else f"{after[0]}/{after[1]} {after[2]:.1f}")
+        lines.append(f"{experiment.spec.tag:<13}" + "".join(f"{cell:>15}" for cell in cells))
+    return "\n".join(lines)
 
 
 def interquartile_mean(values: np.ndarray) -> np.ndarray | float:

@@ -358,13 +358,13 @@ ALIASES: dict[str, str] = {"BMCSPL-A": "BMCSP-A", "BMCSPL-NoD-A": "BMCSPN-NoD-A"
 """The 2019 run-folder names of the two Monte-Carlo experiments."""
 
 
-def get_spec(tag: str) -> ExperimentSpec:
-    """The spec with this tag (or 2019 alias); ``KeyError`` listing the valid tags otherwise."""
+def get_spec(tag: str, quick: bool = False) -> ExperimentSpec:
+    """The spec with this tag (or 2019 alias), or its :meth:`~ExperimentSpec.quick` version; ``KeyError`` listing
+    the valid tags otherwise."""
     name = ALIASES.get(tag, tag)
-    if name in SPECS:
-        return SPECS[name]
-    if name in VARIANTS:
-        return VARIANTS[name]
+    for specs in (SPECS, VARIANTS):
+        if name in specs:
+            return specs[name].quick() if quick else specs[name]
     raise KeyError(f"unknown experiment tag {tag!r}; valid tags: {', '.join(valid_tags())}")
 
 

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from acteach.results import (ExperimentResults, RunResult, bootstrap_interval, interquartile_mean,
-                             wilson_interval)
+from acteach.results import (ExperimentResults, RunResult, after_solving_text, bootstrap_interval,
+                             interquartile_mean, returns_at_steps_text, wilson_interval)
 from acteach.specs import SPECS
 
 
@@ -75,3 +75,36 @@ def test_experiment_summary():
     text = results.summary_text()
     assert text.splitlines()[0].startswith("BMCSP-A: 2/3 runs solved (95% interval")
     assert "     1          20.0              -      no" in text
+
+
+def with_steps(run, env_steps):
+    run.env_steps = list(env_steps)
+    return run
+
+
+def test_return_at_steps_is_the_epoch_that_reached_them():
+    run = with_steps(run_with([20, 50, 120, 200]), [100, 300, 600, 1000])
+    assert [run.return_at_steps(steps) for steps in (1, 100, 101, 600, 1000, 1001)] == [20, 20, 50, 120, 200, None]
+
+
+def test_after_solving_counts_from_the_first_epoch_at_195():
+    assert run_with([20, 196, 150, 200, 190]).after_solving() == (2, 4, 150)
+    assert run_with([20, 194.9]).after_solving() is None
+
+
+def test_tables_of_the_notebooks():
+    spec = SPECS["BMCSP-A"]
+    runs = [with_steps(run_with([20, 100, 200], seed=0), [10, 30, 60]),
+            with_steps(run_with([30, 196], seed=1), [20, 40])]
+    experiment = ExperimentResults(spec, runs)
+    assert returns_at_steps_text([experiment], milestones=(10, 40, 100)).splitlines() == [
+        f"{'':<13}{'10 steps':>17}{'40 steps':>17}{'100 steps':>17}",
+        f"{'BMCSP-A':<13}{'25.0':>17}{'198.0':>17}{'-':>17}",
+    ]
+    runs[1].env_steps = [20, 30]
+    only_one = returns_at_steps_text([experiment], milestones=(40,)).splitlines()[1]
+    assert only_one == f"{'BMCSP-A':<13}{'200.0 (1 of 2)':>17}"
+    assert after_solving_text([experiment]).splitlines() == [
+        f"{'':<13}{'seed 0':>15}{'seed 1':>15}",
+        f"{'BMCSP-A':<13}{'1/1 200.0':>15}{'1/1 196.0':>15}",
+    ]

@@ -51,6 +51,11 @@ def test_aliases_of_the_2019_folder_names():
     assert get_spec("BMCSPL-NoD-A") is SPECS["BMCSPN-NoD-A"]
 
 
+def test_get_spec_quick_version():
+    assert get_spec("BMCSPL-A", quick=True) == SPECS["BMCSP-A"].quick()
+    assert get_spec("OSTWO-H-SL", quick=True) == VARIANTS["OSTWO-H-SL"].quick()
+
+
 def test_the_design_as_described_differs_only_by_its_shared_lower_layer():
     published, described = SPECS["OSTWO-H"], VARIANTS["OSTWO-H-SL"]
     assert described.network == "shared_lower" and published.network == "split"
