@@ -20,7 +20,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from .envs import ACTION_COUNT, OBSERVATION_SIZE, CartPoles, episode_streams, network_seed, sample_actions
+from .envs import (ACTION_COUNT, OBSERVATION_SIZE, CartPoles, episode_streams, network_seed, sample_action,
+                   sample_actions)
 from .networks import ActorCritic, Adam, actor_optimizer, critic_optimizer
 from .results import RunResult
 from .returns import advantage, bootstrap_targets, monte_carlo_targets
@@ -31,6 +32,10 @@ EpochCallback = Callable[[int], None]
 PARALLEL_EPISODES = 16
 """Episodes each lane of the batch agent plays side by side. The policy is frozen while a batch is collected,
 and every episode has its own random streams, so this changes speed only, never which episodes make a batch."""
+
+FEW_SLOTS = 12
+"""Up to this many moving slots, :class:`Player` steps them one by one in Python floats rather than with numpy:
+the two give the same bits, and below this count numpy's cost per call outweighs the arithmetic it saves."""
 
 
 @dataclass
@@ -119,31 +124,51 @@ class Player:
         self.terminated = np.zeros(count, dtype=bool)
         self.truncated = np.zeros(count, dtype=bool)
         self._all = np.arange(count)
+        self.current = np.zeros((count, OBSERVATION_SIZE), dtype=np.float32)
+        """Every slot's latest observation, ``obs[slot, length[slot]]``: the policy's input, shared with a tensor."""
+        self._current_tensor = torch.from_numpy(self.current).view(lanes, slots, OBSERVATION_SIZE)
 
     def start(self, slot: int, seed: int, number: int) -> None:
         """Begin episode ``number`` of run ``seed`` in ``slot``."""
         reset_seed, self.uniforms[slot] = episode_streams(seed, number, self.envs.max_steps)
-        self.obs[slot, 0] = self.envs.reset(slot, reset_seed)
+        self.obs[slot, 0] = self.current[slot] = self.envs.reset(slot, reset_seed)
         self.length[slot] = 0
         self.number[slot] = number
         self.terminated[slot] = self.truncated[slot] = False
 
     def step(self, net: ActorCritic, moving: np.ndarray) -> np.ndarray:
         """One step of every ``moving`` slot, actions sampled from pi(.|s); returns the slots whose episode ended."""
-        current = self.obs[self._all, self.length]
-        logits = net.logits(torch.from_numpy(current.reshape(self.lanes, self.slots, OBSERVATION_SIZE)))
-        probabilities = torch.softmax(logits, 2).reshape(-1, logits.shape[2]).numpy()
+        probabilities = torch.softmax(net.logits(self._current_tensor), 2).view(len(self.length), -1)
+        slots = np.flatnonzero(moving)
+        if len(slots) <= FEW_SLOTS:
+            return self._step_each(probabilities.tolist(), slots.tolist())
+        return self._step_together(probabilities.numpy(), slots, moving)
+
+    def _step_together(self, probabilities: np.ndarray, slots: np.ndarray, moving: np.ndarray) -> np.ndarray:
         step = np.minimum(self.length, self.envs.max_steps - 1)  # slots that are not moving may be at the limit
         actions = sample_actions(probabilities, self.uniforms[self._all, step])
         next_obs, rewards, terminated, truncated = self.envs.step(actions, moving)
-        slots = np.flatnonzero(moving)
         steps = self.length[slots]
         self.actions[slots, steps] = actions[slots]
         self.rewards[slots, steps] = rewards[slots]
-        self.obs[slots, steps + 1] = next_obs[slots]
+        self.obs[slots, steps + 1] = self.current[slots] = next_obs[slots]
         self.length[slots] += 1
         self.terminated[slots], self.truncated[slots] = terminated[slots], truncated[slots]
         return slots[terminated[slots] | truncated[slots]]
+
+    def _step_each(self, probabilities: list[list[float]], slots: list[int]) -> np.ndarray:
+        ended = []
+        for slot in slots:
+            step = int(self.length[slot])
+            action = sample_action(probabilities[slot], float(self.uniforms[slot, step]))
+            state, reward, terminated, truncated = self.envs.step_one(slot, action)
+            self.actions[slot, step], self.rewards[slot, step] = action, reward
+            self.obs[slot, step + 1] = self.current[slot] = state
+            self.length[slot] = step + 1
+            self.terminated[slot], self.truncated[slot] = terminated, truncated
+            if terminated or truncated:
+                ended.append(slot)
+        return np.array(ended, dtype=np.int64)
 
     def episode(self, slot: int) -> Episode:
         """The episode in ``slot`` so far (a copy)."""

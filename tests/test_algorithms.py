@@ -78,6 +78,30 @@ def played(spec, seed=1, steps=5, lanes=2):
     return net, actor_opt, critic_opt, player
 
 
+@pytest.mark.parametrize("slots", [1, 4])
+def test_stepping_slots_one_by_one_or_together_plays_the_same_episodes(monkeypatch, slots):
+    spec = small("BBSPL-A")
+    net, _, _ = make_agent(spec, [3, 4])
+    played = {}
+    for few_slots in (0, 2 * slots):
+        monkeypatch.setattr(algorithms, "FEW_SLOTS", few_slots)
+        player = Player(spec, 2, slots)
+        episodes = []
+        for number in range(2 * slots):
+            player.start(number, 3 + number // slots, number)
+        moving = np.ones(2 * slots, dtype=bool)
+        while moving.any():
+            for slot in player.step(net, moving):
+                episodes.append(player.episode(int(slot)))
+                moving[slot] = False
+        played[few_slots] = sorted(episodes, key=lambda episode: episode.number)
+    assert len(played[0]) == 2 * slots
+    for together, one_by_one in zip(*played.values()):
+        assert together.number == one_by_one.number and together.terminated == one_by_one.terminated
+        for name in ("obs", "actions", "rewards"):
+            assert np.array_equal(getattr(together, name), getattr(one_by_one, name))
+
+
 def test_update_order_critic_first_uses_the_fitted_critic():
     spec = small("OSTWO-H", hidden=(8,))
     net, actor_opt, critic_opt, player = played(spec)

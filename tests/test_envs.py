@@ -2,12 +2,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from acteach.envs import CartPoles, episode_streams, network_seed, sample_actions
+from acteach.envs import CartPoles, episode_streams, network_seed, sample_action, sample_actions
 
 
 @pytest.mark.filterwarnings("ignore:.*The environment CartPole-v0 is out of date")
+@pytest.mark.parametrize("one_by_one", [False, True], ids=["together", "one_by_one"])
 @pytest.mark.parametrize("env_id", ["CartPole-v0", "CartPole-v1"])
-def test_cartpoles_are_gymnasiums_cartpole_bit_for_bit(env_id):
+def test_cartpoles_are_gymnasiums_cartpole_bit_for_bit(env_id, one_by_one):
     copies = 3
     envs = CartPoles(env_id, copies)
     references = [gym.make(env_id) for _ in range(copies)]
@@ -21,7 +22,13 @@ def test_cartpoles_are_gymnasiums_cartpole_bit_for_bit(env_id):
         # a policy that balances for a while, so that both terminations and time limits happen
         for _ in range(600):
             actions = np.where(rng.random(copies) < 0.9, (envs.state[:, 2] > 0).astype(int), rng.integers(0, 2, copies))
-            obs, rewards, terminated, truncated = envs.step(actions, moving)
+            if one_by_one:
+                stepped = [envs.step_one(index, int(action)) if move else ((0.0,) * 4, 0.0, False, False)
+                           for index, (action, move) in enumerate(zip(actions, moving))]
+                obs = np.array([state for state, *_ in stepped], dtype=np.float32)
+                rewards, terminated, truncated = (np.array(column) for column in list(zip(*stepped))[1:])
+            else:
+                obs, rewards, terminated, truncated = envs.step(actions, moving)
             for index in np.flatnonzero(moving):
                 ref_obs, ref_reward, ref_terminated, ref_truncated, _ = references[index].step(int(actions[index]))
                 assert np.array_equal(obs[index], ref_obs)
@@ -67,3 +74,13 @@ def test_inverse_cdf_sampling():
     assert sample_actions(probabilities, np.array([0.1, 0.3, 0.999, 0.6])).tolist() == [0, 1, 0, 1]
     draws = sample_actions(np.tile([[0.3, 0.7]], (20000, 1)), np.random.default_rng(1).random(20000))
     assert abs(draws.mean() - 0.7) < 0.01
+
+
+def test_one_row_sampling_is_the_vectorised_sampling():
+    rng = np.random.default_rng(2)
+    probabilities = rng.dirichlet(np.ones(3), 500).astype(np.float32)
+    probabilities[:3] = [[np.nan] * 3, [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]  # a diverged policy, and certain ones
+    uniforms = rng.random(500)
+    uniforms[3:5] = probabilities[3:5, 0]  # u exactly on a cumulative probability
+    expected = sample_actions(probabilities, uniforms).tolist()
+    assert [sample_action(row, float(u)) for row, u in zip(probabilities.tolist(), uniforms)] == expected
