@@ -240,8 +240,9 @@ def fit_critic(net: ActorCritic, critic_opt: Adam, data: Transitions, targets: T
 class BatchCollection:
     """One lane's episodes for one batch: numbered from ``first``, started while the batch may still need them.
 
-    The leading episodes that have ended are summed once (``settled``, ``settled_steps``): only the few after
-    them are looked at on every step.
+    ``steps`` counts the transitions of every started episode, ended or running, so that asking whether the batch
+    could still be short costs nothing. The leading episodes that have ended are summed once (``settled``,
+    ``settled_steps``): once the batch is full, only the few after them are looked at on every step.
     """
 
     def __init__(self, lane: int, seed: int, first: int, batch_size: int, slots: int) -> None:
@@ -251,6 +252,7 @@ class BatchCollection:
         self.started: list[int] = []         # episode numbers in order
         self.slot_of: dict[int, int] = {}    # running episode -> slot
         self.finished: dict[int, Episode] = {}
+        self.steps = 0                       # transitions in the started episodes so far
         self.settled = 0                     # started[:settled] have all ended ...
         self.settled_steps = 0               # ... and hold this many transitions
 
@@ -259,13 +261,16 @@ class BatchCollection:
 
     def fill(self, player: Player) -> None:
         """Start episodes while the episodes started so far might not fill the batch."""
-        while self.free and self.settled_steps + sum(self._length(player, number)
-                                                     for number in self.started[self.settled:]) < self.batch_size:
+        while self.free and self.steps < self.batch_size:
             number = self.first + len(self.started)
             slot = self.free.pop()
             player.start(slot, self.seed, number)
             self.started.append(number)
             self.slot_of[number] = slot
+
+    def stepped(self) -> None:
+        """Every running episode has one more transition."""
+        self.steps += len(self.slot_of)
 
     def finish(self, player: Player, slot: int) -> None:
         episode = player.episode(slot)
@@ -275,21 +280,24 @@ class BatchCollection:
 
     def drop_unneeded(self, player: Player) -> None:
         """Stop episodes that start after the batch is already full, whatever their length turns out to be."""
+        if self.steps < self.batch_size:
+            return  # then no leading run of the started episodes is full either
         while self.settled < len(self.started) and self.started[self.settled] in self.finished:
             self.settled_steps += len(self.finished[self.started[self.settled]])
             self.settled += 1
             if self.settled_steps >= self.batch_size:
-                self._drop_from(self.settled)
+                self._drop_from(player, self.settled)
                 return
         before = self.settled_steps
         for index in range(self.settled, len(self.started)):
             if before >= self.batch_size:
-                self._drop_from(index)
+                self._drop_from(player, index)
                 return
             before += self._length(player, self.started[index])
 
-    def _drop_from(self, index: int) -> None:
+    def _drop_from(self, player: Player, index: int) -> None:
         for late in self.started[index:]:
+            self.steps -= self._length(player, late)
             if late in self.slot_of:
                 self.free.append(self.slot_of.pop(late))
         del self.started[index:]
@@ -317,6 +325,8 @@ def collect_batches(net: ActorCritic, player: Player, spec: ExperimentSpec, seed
             moving[list(lane.slot_of.values())] = True
         if not moving.any():
             break
+        for lane in lanes:
+            lane.stepped()
         for slot in player.step(net, moving):
             lanes[slot // player.slots].finish(player, int(slot))
         for lane in lanes:
