@@ -123,10 +123,23 @@ class Player:
         self.number = np.full(count, -1, dtype=np.int64)
         self.terminated = np.zeros(count, dtype=bool)
         self.truncated = np.zeros(count, dtype=bool)
-        self._all = np.arange(count)
         self.current = np.zeros((count, OBSERVATION_SIZE), dtype=np.float32)
-        """Every slot's latest observation, ``obs[slot, length[slot]]``: the policy's input, shared with a tensor."""
-        self._current_tensor = torch.from_numpy(self.current).view(lanes, slots, OBSERVATION_SIZE)
+        """Every slot's latest observation, ``obs[slot, length[slot]]``: the policy's input."""
+        self._share_current()
+
+    def _share_current(self) -> None:
+        self._all = np.arange(len(self.length))
+        self._current_tensor = torch.from_numpy(self.current).view(self.lanes, self.slots, OBSERVATION_SIZE)
+
+    def keep_lanes(self, lanes: Sequence[int]) -> None:
+        """Keep only the slots of ``lanes``, renumbered in that order, with their episodes as they are."""
+        slots = [lane * self.slots + slot for lane in lanes for slot in range(self.slots)]
+        for name in ("obs", "actions", "rewards", "uniforms", "length", "number", "terminated", "truncated",
+                     "current"):
+            setattr(self, name, getattr(self, name)[slots])
+        self.envs.keep(slots)
+        self.lanes = len(lanes)
+        self._share_current()
 
     def start(self, slot: int, seed: int, number: int) -> None:
         """Begin episode ``number`` of run ``seed`` in ``slot``."""
@@ -369,24 +382,26 @@ def train_batch(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCallb
                           [critic_losses[lane]], sum(map(len, episodes[lane])), net, lane)
         if not any(log.running for log in logs[:len(seeds)]):
             break
-    return [log.result(net, lane) for lane, log in enumerate(logs[:len(seeds)])]
+    return [log.result() for log in logs[:len(seeds)]]
 
 
 def train_online(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCallback | None = None) -> list[RunResult]:
     """Essay Algorithm 2 for each seed: learn inside episodes, from every ``batch_size`` steps and every episode end.
 
     An epoch is ``stage_size`` episodes, a unit of logging only (section 4.1). Each lane's updates are the ones
-    it would make alone: lanes wait for each other only between updates.
+    it would make alone: lanes wait for each other only between updates. A run whose episodes are short ends
+    early, and its lane is then dropped rather than carried through every later update.
     """
     lanes = _lanes(seeds)
     player = Player(spec, len(lanes), 1)
     net, actor_opt, critic_opt = make_agent(spec, lanes)
     logs = [RunLog(spec, seed, on_epoch if lane < len(seeds) else None) for lane, seed in enumerate(lanes)]
+    results = logs[:len(seeds)]
     stage = [OnlineStage() for _ in lanes]
     for lane, seed in enumerate(lanes):
         player.start(lane, seed, 0)
     chunk_start = np.zeros(len(lanes), dtype=np.int64)
-    while any(log.running for log in logs[:len(seeds)]):
+    while any(log.running for log in logs):
         ready = np.array([not log.running for log in logs])
         while not ready.all():
             ended = player.step(net, ~ready)
@@ -407,7 +422,39 @@ def train_online(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCall
                 if log.running:
                     player.start(lane, log.seed, int(player.number[lane]) + 1)
                     chunk_start[lane] = 0
-    return [log.result(net, lane) for lane, log in enumerate(logs[:len(seeds)])]
+        keep = _lanes_to_keep(logs)
+        if len(keep) < len(logs):
+            net, actor_opt, critic_opt = keep_lanes(spec, net, actor_opt, critic_opt, keep, [lanes[i] for i in keep])
+            player.keep_lanes(keep)
+            lanes, logs, stage = ([items[i] for i in keep] for items in (lanes, logs, stage))
+            chunk_start = chunk_start[keep]
+    return [log.result() for log in results]
+
+
+def _lanes_to_keep(logs: list[RunLog]) -> list[int]:
+    """The lanes still running, and a finished one beside a last runner (see :func:`_lanes`)."""
+    keep = [lane for lane, log in enumerate(logs) if log.running]
+    if len(keep) == 1:
+        keep = sorted(keep + [next(lane for lane, log in enumerate(logs) if not log.running)])
+    return keep if keep else list(range(len(logs)))
+
+
+def keep_lanes(spec: ExperimentSpec, net: ActorCritic, actor_opt: Adam, critic_opt: Adam, lanes: Sequence[int],
+               seeds: Sequence[int]) -> tuple[ActorCritic, Adam, Adam]:
+    """The agent of ``lanes`` only (run seeds ``seeds``): their parameters and both optimisers' state, unchanged.
+
+    Every kept lane then goes on bit for bit as before, as a lane's numbers never depend on the other lanes.
+    """
+    kept, kept_actor, kept_critic = make_agent(spec, seeds)
+    kept.parameters.copy_(net.select_lanes(net.parameters, lanes))
+    for old, new, part, kept_part in ((actor_opt, kept_actor, net.actor_slice, kept.actor_slice),
+                                      (critic_opt, kept_critic, net.critic_slice, kept.critic_slice)):
+        for moment in ("m", "v"):
+            whole = torch.zeros_like(net.parameters)
+            whole[part] = getattr(old, moment)
+            getattr(new, moment).copy_(net.select_lanes(whole, lanes)[kept_part])
+        new.steps = old.steps
+    return kept, kept_actor, kept_critic
 
 
 class OnlineStage:
@@ -513,8 +560,10 @@ class RunLog:
             self.parameter_hash = RunResult.hash_parameters(net.by_lane(net.parameters)[lane].numpy())
             self.wall_seconds = time.perf_counter() - self.started
 
-    def result(self, net: ActorCritic, lane: int) -> RunResult:
-        self.stop(net, lane)
+    def result(self) -> RunResult:
+        """The finished run's record."""
+        if self.running:
+            raise RuntimeError(f"{self.spec.tag} seed {self.seed} has not finished")
         return RunResult(tag=self.spec.tag, spec_key=self.spec.key(), seed=self.seed,
                          average_return=self.average_return, actor_loss=self.actor_loss,
                          critic_loss=self.critic_loss, env_steps=self.env_steps,

@@ -42,6 +42,10 @@ class CartPoles:
         self.steps[index] = 0
         return self.state[index].astype(np.float32)
 
+    def keep(self, indices: Sequence[int]) -> None:
+        """Keep only the copies ``indices``, renumbered in that order."""
+        self.state, self.steps = self.state[indices], self.steps[indices]
+
     def observations(self) -> np.ndarray:
         return self.state.astype(np.float32)
 

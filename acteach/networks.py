@@ -28,25 +28,31 @@ from .specs import ExperimentSpec
 
 
 class Activation:
-    """A hidden-layer nonlinearity and its derivative, the latter expressed through the layer's output."""
+    """A hidden-layer nonlinearity and its derivative, the latter expressed through the layer's output.
+
+    Both work in place, on tensors the layer has just made: the same numbers without allocating and
+    streaming through a second copy of a (lanes, rows, width) block.
+    """
 
     def __init__(self, name: str, leaky_relu_slope: float = 0.2) -> None:
         self.name = name
         self.slope = leaky_relu_slope
 
-    def forward(self, z: Tensor) -> Tensor:
+    def forward_(self, z: Tensor) -> Tensor:
+        """The activation of the pre-activation ``z``, written over it."""
         if self.name == "relu":
-            return torch.relu(z)
+            return torch.relu_(z)
         if self.name == "tanh":
-            return torch.tanh(z)
-        return torch.nn.functional.leaky_relu(z, self.slope)
+            return torch.tanh_(z)
+        return torch.nn.functional.leaky_relu_(z, self.slope)
 
-    def backward(self, d_out: Tensor, out: Tensor) -> Tensor:
+    def backward_(self, d_out: Tensor, out: Tensor) -> Tensor:
+        """dLoss/dz from dLoss/dout and the layer's output ``out``, written over ``d_out``."""
         if self.name == "relu":
-            return torch.ops.aten.threshold_backward(d_out, out, 0)
+            return torch.ops.aten.threshold_backward.grad_input(d_out, out, 0, grad_input=d_out)
         if self.name == "tanh":
-            return torch.ops.aten.tanh_backward(d_out, out)
-        return torch.ops.aten.leaky_relu_backward(d_out, out, self.slope, True)
+            return torch.ops.aten.tanh_backward.grad_input(d_out, out, grad_input=d_out)
+        return torch.ops.aten.leaky_relu_backward.grad_input(d_out, out, self.slope, True, grad_input=d_out)
 
 
 class MLP:
@@ -100,17 +106,17 @@ class MLP:
             inputs.append(x)
             x = torch.baddbmm(bias, x, weight)
             if index < last or self.activate_output:
-                x = self.activation.forward(x)
+                x = self.activation.forward_(x)
         inputs.append(x)
         return x, inputs
 
     def backward(self, inputs: list[Tensor], d_out: Tensor, need_input_grad: bool) -> Tensor | None:
-        """Write dLoss/dparameters into the gradient views; return dLoss/dinput when asked."""
+        """Write dLoss/dparameters into the gradient views; return dLoss/dinput when asked. ``d_out`` is used up."""
         d = d_out
         last = len(self.weights) - 1
         for index in range(last, -1, -1):
             if index < last or self.activate_output:
-                d = self.activation.backward(d, inputs[index + 1])
+                d = self.activation.backward_(d, inputs[index + 1])
             torch.bmm(inputs[index].transpose(1, 2), d, out=self.weight_grads[index])
             torch.sum(d, 1, keepdim=True, out=self.bias_grads[index])
             if index > 0 or need_input_grad:
@@ -163,17 +169,27 @@ class ActorCritic:
         self.actor_slice = slice(0, bounds[2])
         self.critic_slice = slice(bounds[1], bounds[3])
 
+    def _blocks(self) -> list[Tensor]:
+        """Every weight and bias, ``(lanes, ...)`` each, in the order of the flat vector."""
+        return [tensor for part in (self.actor_head, self.trunk, self.critic_head) if part is not None
+                for weight, bias in zip(part.weights, part.biases) for tensor in (weight, bias)]
+
+    def _lane_views(self, flat: Tensor) -> list[Tensor]:
+        """``flat`` (laid out like the parameters) cut into its blocks, each viewed as ``(lanes, block size)``."""
+        views, offset = [], 0
+        for block in self._blocks():
+            views.append(flat[offset:offset + block.numel()].view(block.shape[0], -1))
+            offset += block.numel()
+        return views
+
     def by_lane(self, flat: Tensor) -> Tensor:
         """``(lanes, count)``: each lane's parameters (or gradients) as one vector [actor head | trunk | critic head]."""
-        blocks = [tensor.reshape(tensor.shape[0], -1)
-                  for part in (self.actor_head, self.trunk, self.critic_head) if part is not None
-                  for weight, bias in zip(part.weights, part.biases) for tensor in (weight, bias)]
-        offset = 0
-        views = []
-        for block in blocks:
-            views.append(flat[offset:offset + block.numel()].view(block.shape))
-            offset += block.numel()
-        return torch.cat(views, 1)
+        return torch.cat(self._lane_views(flat), 1)
+
+    def select_lanes(self, flat: Tensor, lanes: Sequence[int]) -> Tensor:
+        """``flat`` (laid out like the parameters) as it would be for a network of ``lanes`` only, in that order."""
+        index = torch.tensor(list(lanes))
+        return torch.cat([view[index].reshape(-1) for view in self._lane_views(flat)])
 
     def _features(self, obs: Tensor) -> tuple[Tensor, list[Tensor] | None]:
         return self.trunk.forward(obs) if self.trunk is not None else (obs, None)
@@ -272,6 +288,7 @@ class Adam:
         self.lr, self.beta1, self.beta2, self.epsilon = lr, beta1, beta2, epsilon
         self.m = torch.zeros_like(parameters)
         self.v = torch.zeros_like(parameters)
+        self._denominator = torch.empty_like(parameters)
         self.steps = 0
 
     def step(self) -> None:
@@ -280,7 +297,8 @@ class Adam:
         g = self.gradients
         self.m.mul_(self.beta1).add_(g, alpha=1.0 - self.beta1)
         self.v.mul_(self.beta2).addcmul_(g, g, value=1.0 - self.beta2)
-        self.parameters.addcdiv_(self.m, self.v.sqrt().add_(self.epsilon), value=-lr_t)
+        denominator = torch.sqrt(self.v, out=self._denominator).add_(self.epsilon)
+        self.parameters.addcdiv_(self.m, denominator, value=-lr_t)
 
 
 def actor_optimizer(net: ActorCritic, spec: ExperimentSpec) -> Adam:

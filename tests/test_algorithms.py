@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from acteach import algorithms
-from acteach.algorithms import (Episode, Player, collect_batches, make_agent, online_chunk, stack_block,
+from acteach.algorithms import (Episode, Player, collect_batches, keep_lanes, make_agent, online_chunk, stack_block,
                                 train_batch, train_online, update)
 from acteach.returns import reward_to_go_elementwise
 from acteach.specs import CORRECTED, SPECS, get_spec
@@ -100,6 +100,34 @@ def test_stepping_slots_one_by_one_or_together_plays_the_same_episodes(monkeypat
         assert together.number == one_by_one.number and together.terminated == one_by_one.terminated
         for name in ("obs", "actions", "rewards"):
             assert np.array_equal(getattr(together, name), getattr(one_by_one, name))
+
+
+@pytest.mark.parametrize("tag", ["OSHA-A", "OSTWO-H"])
+def test_an_agent_cut_down_to_some_lanes_learns_exactly_as_those_lanes_did(tag):
+    spec = small(tag, hidden=(8, 16))
+    seeds = [1, 2, 3]
+    net, actor_opt, critic_opt, player = played(spec, seed=1, steps=spec.batch_size, lanes=3)
+    block = block_of([online_chunk(player, lane, 0, spec) for lane in range(3)], spec.batch_size)
+    update(net, actor_opt, critic_opt, block, spec)
+    kept, kept_actor, kept_critic = keep_lanes(spec, net, actor_opt, critic_opt, [2, 0], [seeds[2], seeds[0]])
+    player.keep_lanes([2, 0])
+    assert player.lanes == 2 and player.obs.shape[0] == 2 and player.envs.state.shape == (2, 4)
+    kept_block = block_of([online_chunk(player, lane, 0, spec) for lane in range(2)], spec.batch_size)
+    for _ in range(3):
+        update(net, actor_opt, critic_opt, block, spec)
+        update(kept, kept_actor, kept_critic, kept_block, spec)
+    assert torch.equal(kept.by_lane(kept.parameters), net.by_lane(net.parameters)[[2, 0]])
+    assert kept_actor.steps == actor_opt.steps and kept_critic.steps == critic_opt.steps
+
+
+def test_online_training_drops_finished_lanes_without_changing_any_run(monkeypatch):
+    spec = small("OSPL-A", max_epoch=2, stage_size=4)
+    calls = []
+    monkeypatch.setattr(algorithms, "keep_lanes", lambda *args: calls.append(args[4]) or keep_lanes(*args))
+    together = {run.seed: run.result_hash() for run in train_online(spec, [0, 1, 2, 3])}
+    assert calls, "no lane finished before the others: the test does not exercise dropping lanes"
+    for seed in (0, 3):
+        assert together[seed] == train_online(spec, [seed])[0].result_hash()
 
 
 def test_update_order_critic_first_uses_the_fitted_critic():

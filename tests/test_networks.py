@@ -221,9 +221,9 @@ def test_leaky_relu_slope_is_tensorflows():
     spec = get_spec("BSHA-A")
     net = make(spec, 0)
     z = torch.tensor([[-1.0, 2.0]])
-    assert net.trunk.activation.forward(z).tolist() == [[pytest.approx(-0.2), 2.0]]
+    assert net.trunk.activation.forward_(z.clone()).tolist() == [[pytest.approx(-0.2), 2.0]]
     torch_default = make(spec.replace(quirks={"leaky_relu_slope": 0.01}), 0)
-    assert torch_default.trunk.activation.forward(z).tolist() == [[pytest.approx(-0.01), 2.0]]
+    assert torch_default.trunk.activation.forward_(z.clone()).tolist() == [[pytest.approx(-0.01), 2.0]]
 
 
 def test_adam_is_tensorflow_1s_epsilon_hat_form():
@@ -256,3 +256,11 @@ def test_two_optimisers_keep_separate_state_on_a_shared_trunk():
     assert actor.steps == 1 and critic.steps == 0 and critic.m.abs().sum() == 0
     assert actor.parameters.data_ptr() == net.parameters.data_ptr()
     assert critic.parameters.data_ptr() == net.parameters[net.critic_slice].data_ptr()
+
+
+@pytest.mark.parametrize("tag", ["OSPL-A", "OSHA-A", "OSTWO-H-SL"])
+def test_selecting_lanes_keeps_each_lanes_vector(tag):
+    net = ActorCritic(get_spec(tag), 4, 2, seeds=[1, 2, 3])
+    kept = ActorCritic(get_spec(tag), 4, 2, seeds=[0, 0])
+    kept.parameters.copy_(net.select_lanes(net.parameters, [2, 0]))
+    assert torch.equal(kept.by_lane(kept.parameters), net.by_lane(net.parameters)[[2, 0]])
