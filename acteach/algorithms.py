@@ -29,9 +29,11 @@ from .specs import ExperimentSpec
 
 EpochCallback = Callable[[int], None]
 
-PARALLEL_EPISODES = 16
-"""Episodes each lane of the batch agent plays side by side. The policy is frozen while a batch is collected,
-and every episode has its own random streams, so this changes speed only, never which episodes make a batch."""
+def parallel_episodes(batch_size: int) -> int:
+    """Episodes each lane of the batch agent plays side by side: enough to fill a batch with 50-step episodes,
+    at most 16. The policy is frozen while a batch is collected, and every episode has its own random streams, so
+    this changes speed only, never which episodes make a batch."""
+    return min(16, max(1, batch_size // 50))
 
 FEW_SLOTS = 12
 """Up to this many moving slots, :class:`Player` steps them one by one in Python floats rather than with numpy:
@@ -368,7 +370,7 @@ def train_batch(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCallb
     An update is one actor step and ``critic_steps`` critic steps on the whole batch (section 3.3).
     """
     lanes = _lanes(seeds)
-    player = Player(spec, len(lanes), PARALLEL_EPISODES)
+    player = Player(spec, len(lanes), parallel_episodes(spec.batch_size))
     net, actor_opt, critic_opt = make_agent(spec, lanes)
     logs = [RunLog(spec, seed, on_epoch if lane < len(seeds) else None) for lane, seed in enumerate(lanes)]
     played = [0] * len(lanes)

@@ -179,7 +179,7 @@ def test_normalised_advantage_changes_the_actor_step_only():
 @pytest.mark.parametrize("tag", ["BMCSP-A", "BBSPL-A"])
 def test_batch_holds_exactly_batch_size_transitions_from_whole_episodes(tag):
     spec = small(tag, batch_size=300)
-    _, _, _, batch, episodes = batch_once(spec, seeds=(5, 6), slots=algorithms.PARALLEL_EPISODES)
+    _, _, _, batch, episodes = batch_once(spec, seeds=(5, 6), slots=algorithms.parallel_episodes(spec.batch_size))
     assert batch.obs.shape == (2, 300, 4) and batch.weights.eq(1 / 300).all()
     for lane, lane_episodes in enumerate(episodes):
         lengths = [len(episode) for episode in lane_episodes]
@@ -292,3 +292,7 @@ def test_every_experiment_trains_with_2019_and_corrected_behaviour(tag, quirks):
     for result in results:
         assert result.epochs == 2 and result.diverged_at is None
         assert all(math.isfinite(value) for value in result.actor_loss + result.critic_loss)
+
+
+def test_parallel_episodes_fit_the_batch():
+    assert [algorithms.parallel_episodes(size) for size in (5, 200, 3000, 4000)] == [1, 4, 16, 16]
