@@ -35,6 +35,7 @@ def parallel_episodes(batch_size: int) -> int:
     this changes speed only, never which episodes make a batch."""
     return min(16, max(1, batch_size // 50))
 
+
 FEW_SLOTS = 12
 """Up to this many moving slots, :class:`Player` steps them one by one in Python floats rather than with numpy:
 the two give the same bits, and below this count numpy's cost per call outweighs the arithmetic it saves."""

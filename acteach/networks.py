@@ -10,10 +10,10 @@ so a shared trunk is moved by both, each with its own Adam state, as in the 2019
 
 Several runs train side by side, one *lane* each: every tensor has a leading lane axis and a layer is a batched
 matrix product. The flat vector holds each layer's ``(lanes, fan_in, fan_out)`` block in turn, so every weight
-is one contiguous tensor and each optimiser still owns one contiguous slice. Lanes never mix: lane i's numbers depend on lane i's
-data alone, whatever the other lanes hold (a test checks this bit for bit), so one call does the arithmetic of
-several runs for the interpreter overhead of one. Row weights ``w`` (``1/n`` on real rows, 0 on padding) turn
-sums into per-lane means over blocks of unequal length.
+is one contiguous tensor and each optimiser still owns one contiguous slice. Lanes never mix: lane i's numbers
+depend on lane i's data alone, whatever the other lanes hold and however many there are (tests check this bit for
+bit), so one call does the arithmetic of several runs for the interpreter overhead of one. Row weights ``w``
+(``1/n`` on real rows, 0 on padding) turn sums into per-lane means over blocks of unequal length.
 """
 
 from __future__ import annotations
@@ -183,7 +183,9 @@ class ActorCritic:
         return views
 
     def by_lane(self, flat: Tensor) -> Tensor:
-        """``(lanes, count)``: each lane's parameters (or gradients) as one vector [actor head | trunk | critic head]."""
+        """``(lanes, count)``: each lane's parameters (or gradients) as one vector.
+
+        The vector is laid out [actor head | trunk | critic head]."""
         return torch.cat(self._lane_views(flat), 1)
 
     def select_lanes(self, flat: Tensor, lanes: Sequence[int]) -> Tensor:

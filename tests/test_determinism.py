@@ -40,7 +40,8 @@ def hashes_in_subprocess(environment: dict[str, str]) -> dict[str, list[str]]:
     script = ("import json\n"
               "from acteach.algorithms import train\n"
               "from tests.test_determinism import SHORT\n"
-              "print(json.dumps({kind: [r.result_hash() for r in train(spec, [0, 3])] for kind, spec in SHORT.items()}))\n")
+              "hashes = {kind: [r.result_hash() for r in train(spec, [0, 3])] for kind, spec in SHORT.items()}\n"
+              "print(json.dumps(hashes))\n")
     env = {name: value for name, value in os.environ.items()
            if name not in PINNED_ENVIRONMENT and name not in SIMULATED_AVX2}
     env.update(environment)
