@@ -128,10 +128,9 @@ class Player:
         self.truncated = np.zeros(count, dtype=bool)
         self.current = np.zeros((count, OBSERVATION_SIZE), dtype=np.float32)
         """Every slot's latest observation, ``obs[slot, length[slot]]``: the policy's input."""
-        self._share_current()
+        self._view_current()
 
-    def _share_current(self) -> None:
-        self._all = np.arange(len(self.length))
+    def _view_current(self) -> None:
         self._current_tensor = torch.from_numpy(self.current).view(self.lanes, self.slots, OBSERVATION_SIZE)
 
     def keep_lanes(self, lanes: Sequence[int]) -> None:
@@ -142,7 +141,7 @@ class Player:
             setattr(self, name, getattr(self, name)[slots])
         self.envs.keep(slots)
         self.lanes = len(lanes)
-        self._share_current()
+        self._view_current()
 
     def start(self, slot: int, seed: int, number: int) -> None:
         """Begin episode ``number`` of run ``seed`` in ``slot``."""
@@ -162,7 +161,7 @@ class Player:
 
     def _step_together(self, probabilities: np.ndarray, slots: np.ndarray, moving: np.ndarray) -> np.ndarray:
         step = np.minimum(self.length, self.envs.max_steps - 1)  # slots that are not moving may be at the limit
-        actions = sample_actions(probabilities, self.uniforms[self._all, step])
+        actions = sample_actions(probabilities, self.uniforms[np.arange(len(step)), step])
         next_obs, rewards, terminated, truncated = self.envs.step(actions, moving)
         steps = self.length[slots]
         self.actions[slots, steps] = actions[slots]
@@ -342,7 +341,7 @@ def collect_batches(net: ActorCritic, player: Player, spec: ExperimentSpec, seed
         if not moving.any():
             break
         for lane in lanes:
-            lane.stepped()
+            lane.stepped()  # before finish() forgets the episodes that end in this step
         for slot in player.step(net, moving):
             lanes[slot // player.slots].finish(player, int(slot))
         for lane in lanes:
