@@ -151,15 +151,17 @@ class Player:
         self.number[slot] = number
         self.terminated[slot] = self.truncated[slot] = False
 
-    def step(self, net: ActorCritic, moving: np.ndarray) -> np.ndarray:
-        """One step of every ``moving`` slot, actions sampled from pi(.|s); returns the slots whose episode ended."""
-        probabilities = torch.softmax(net.logits(self._current_tensor), 2).view(len(self.length), -1)
-        slots = np.flatnonzero(moving)
+    def step(self, net: ActorCritic, slots: list[int]) -> list[int]:
+        """One step of each of ``slots`` (in increasing order), actions sampled from pi(.|s); returns the slots
+        whose episode ended."""
+        probabilities = torch.softmax(net.logits(self._current_tensor), 2).view(len(self.length), ACTION_COUNT)
         if len(slots) <= FEW_SLOTS:
-            return self._step_each(probabilities.tolist(), slots.tolist())
-        return self._step_together(probabilities.numpy(), slots, moving)
+            return self._step_each(probabilities.tolist(), slots)
+        return self._step_together(probabilities.numpy(), np.array(slots))
 
-    def _step_together(self, probabilities: np.ndarray, slots: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    def _step_together(self, probabilities: np.ndarray, slots: np.ndarray) -> list[int]:
+        moving = np.zeros(len(self.length), dtype=bool)
+        moving[slots] = True
         step = np.minimum(self.length, self.envs.max_steps - 1)  # slots that are not moving may be at the limit
         actions = sample_actions(probabilities, self.uniforms[np.arange(len(step)), step])
         next_obs, rewards, terminated, truncated = self.envs.step(actions, moving)
@@ -169,28 +171,31 @@ class Player:
         self.obs[slots, steps + 1] = self.current[slots] = next_obs[slots]
         self.length[slots] += 1
         self.terminated[slots], self.truncated[slots] = terminated[slots], truncated[slots]
-        return slots[terminated[slots] | truncated[slots]]
+        return slots[terminated[slots] | truncated[slots]].tolist()
 
-    def _step_each(self, probabilities: list[list[float]], slots: list[int]) -> np.ndarray:
+    def _step_each(self, probabilities: list[list[float]], slots: list[int]) -> list[int]:
         ended = []
         for slot in slots:
             step = int(self.length[slot])
-            action = sample_action(probabilities[slot], float(self.uniforms[slot, step]))
+            action = sample_action(probabilities[slot], self.uniforms[slot, step].item())
             state, reward, terminated, truncated = self.envs.step_one(slot, action)
-            self.actions[slot, step], self.rewards[slot, step] = action, reward
+            self.actions[slot, step] = action
+            self.rewards[slot, step] = reward
             self.obs[slot, step + 1] = self.current[slot] = state
             self.length[slot] = step + 1
-            self.terminated[slot], self.truncated[slot] = terminated, truncated
-            if terminated or truncated:
+            if terminated or truncated:  # both flags were cleared when the episode started
+                self.terminated[slot], self.truncated[slot] = terminated, truncated
                 ended.append(slot)
-        return np.array(ended, dtype=np.int64)
+        return ended
 
-    def episode(self, slot: int) -> Episode:
-        """The episode in ``slot`` so far (a copy)."""
+    def episode(self, slot: int, copy: bool = True) -> Episode:
+        """The episode in ``slot`` so far: a copy, or views of the player's storage, which the slot's next episode
+        overwrites."""
         length = self.length[slot]
-        return Episode(int(self.number[slot]), self.obs[slot, :length + 1].copy(),
-                       self.actions[slot, :length].copy(), self.rewards[slot, :length].copy(),
-                       bool(self.terminated[slot]), bool(self.truncated[slot]))
+        arrays = self.obs[slot, :length + 1], self.actions[slot, :length], self.rewards[slot, :length]
+        if copy:
+            arrays = tuple(array.copy() for array in arrays)
+        return Episode(int(self.number[slot]), *arrays, bool(self.terminated[slot]), bool(self.truncated[slot]))
 
 
 def update(net: ActorCritic, actor_opt: Adam, critic_opt: Adam, data: Transitions,
@@ -335,10 +340,8 @@ def collect_batches(net: ActorCritic, player: Player, spec: ExperimentSpec, seed
     while True:
         for lane in lanes:
             lane.fill(player)
-        moving = np.zeros(len(player.length), dtype=bool)
-        for lane in lanes:
-            moving[list(lane.slot_of.values())] = True
-        if not moving.any():
+        moving = [slot for lane in lanes for slot in sorted(lane.slot_of.values())]
+        if not moving:
             break
         for lane in lanes:
             lane.stepped()  # before finish() forgets the episodes that end in this step
@@ -404,11 +407,12 @@ def train_online(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCall
         player.start(lane, seed, 0)
     chunk_start = np.zeros(len(lanes), dtype=np.int64)
     while any(log.running for log in logs):
-        ready = np.array([not log.running for log in logs])
-        while not ready.all():
-            ended = player.step(net, ~ready)
-            ready |= player.length - chunk_start >= spec.batch_size
-            ready[ended] = True
+        moving = [lane for lane, log in enumerate(logs) if log.running]  # each of them starts a chunk here
+        for _ in range(spec.batch_size):
+            ended = player.step(net, moving)
+            moving = [lane for lane in moving if lane not in ended]
+            if not moving:
+                break
         block = stack_block([online_chunk(player, lane, int(chunk_start[lane]), spec) if log.running
                              else _empty_rows() for lane, log in enumerate(logs)], spec.batch_size)
         actor_losses, critic_losses = update(net, actor_opt, critic_opt, block, spec)
@@ -484,7 +488,7 @@ class OnlineStage:
 def online_chunk(player: Player, lane: int, start: int, spec: ExperimentSpec) -> dict[str, np.ndarray]:
     """The lane's transitions since its last update. With the 2019 bootstrap agent, the chunk's last transition
     always bootstraps from 0, also mid-episode (section 4.2, quirk 1)."""
-    rows = player.episode(lane).rows(spec, start)
+    rows = player.episode(lane, copy=False).rows(spec, start)
     if spec.target == "bootstrap" and spec.quirks.zero_bootstrap_at_chunk_end:
         rows["bootstraps"][-1] = 0.0
     return rows

@@ -81,6 +81,7 @@ class MLP:
                 offset += count
         if offset != parameters.numel():
             raise ValueError(f"MLP{self.sizes} needs {offset} parameters, got a slice of {parameters.numel()}")
+        self.transposed_weights = [weight.transpose(1, 2) for weight in self.weights]  # views follow every update
 
     @staticmethod
     def parameter_count(sizes: Sequence[int]) -> int:
@@ -120,7 +121,7 @@ class MLP:
             torch.bmm(inputs[index].transpose(1, 2), d, out=self.weight_grads[index])
             torch.sum(d, 1, keepdim=True, out=self.bias_grads[index])
             if index > 0 or need_input_grad:
-                d = torch.bmm(d, self.weights[index].transpose(1, 2))
+                d = torch.bmm(d, self.transposed_weights[index])
         return d if need_input_grad else None
 
 
@@ -291,15 +292,19 @@ class Adam:
         self.m = torch.zeros_like(parameters)
         self.v = torch.zeros_like(parameters)
         self._denominator = torch.empty_like(parameters)
+        # A Python number as a tensor operand is converted to a tensor on every call, an operation of its own;
+        # these are converted once (to the same float32 values).
+        self._beta1, self._beta2, self._epsilon = (torch.tensor(value, dtype=parameters.dtype)
+                                                   for value in (beta1, beta2, epsilon))
         self.steps = 0
 
     def step(self) -> None:
         self.steps += 1
         lr_t = self.lr * math.sqrt(1.0 - self.beta2 ** self.steps) / (1.0 - self.beta1 ** self.steps)
         g = self.gradients
-        self.m.mul_(self.beta1).add_(g, alpha=1.0 - self.beta1)
-        self.v.mul_(self.beta2).addcmul_(g, g, value=1.0 - self.beta2)
-        denominator = torch.sqrt(self.v, out=self._denominator).add_(self.epsilon)
+        self.m.mul_(self._beta1).add_(g, alpha=1.0 - self.beta1)
+        self.v.mul_(self._beta2).addcmul_(g, g, value=1.0 - self.beta2)
+        denominator = torch.sqrt(self.v, out=self._denominator).add_(self._epsilon)
         self.parameters.addcdiv_(self.m, denominator, value=-lr_t)
 
 

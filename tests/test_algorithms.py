@@ -74,7 +74,7 @@ def played(spec, seed=1, steps=5, lanes=2):
     for lane in range(lanes):
         player.start(lane, seed + lane, 0)
     for _ in range(steps):
-        player.step(net, np.ones(lanes, dtype=bool))
+        player.step(net, list(range(lanes)))
     return net, actor_opt, critic_opt, player
 
 
@@ -89,17 +89,27 @@ def test_stepping_slots_one_by_one_or_together_plays_the_same_episodes(monkeypat
         episodes = []
         for number in range(2 * slots):
             player.start(number, 3 + number // slots, number)
-        moving = np.ones(2 * slots, dtype=bool)
-        while moving.any():
-            for slot in player.step(net, moving):
-                episodes.append(player.episode(int(slot)))
-                moving[slot] = False
+        moving = list(range(2 * slots))
+        while moving:
+            ended = player.step(net, moving)
+            episodes.extend(player.episode(slot) for slot in ended)
+            moving = [slot for slot in moving if slot not in ended]
         played[few_slots] = sorted(episodes, key=lambda episode: episode.number)
     assert len(played[0]) == 2 * slots
     for together, one_by_one in zip(*played.values()):
         assert together.number == one_by_one.number and together.terminated == one_by_one.terminated
         for name in ("obs", "actions", "rewards"):
             assert np.array_equal(getattr(together, name), getattr(one_by_one, name))
+
+
+def test_an_episode_is_a_copy_unless_views_are_asked_for():
+    _, _, _, player = played(small("OSPL-A"), steps=3)
+    copied, viewed = player.episode(0), player.episode(0, copy=False)
+    assert len(copied) == len(viewed) == 3
+    for name in ("obs", "actions", "rewards"):
+        assert np.array_equal(getattr(copied, name), getattr(viewed, name))
+        assert not np.shares_memory(getattr(copied, name), getattr(player, name))
+        assert np.shares_memory(getattr(viewed, name), getattr(player, name))
 
 
 @pytest.mark.parametrize("tag", ["OSHA-A", "OSTWO-H"])

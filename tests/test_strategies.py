@@ -1,6 +1,5 @@
 from types import SimpleNamespace
 
-import numpy as np
 import torch
 
 from acteach.algorithms import Player, make_agent
@@ -19,8 +18,7 @@ def played_trajectory(seed=4):
     net, _, _ = make_agent(spec, [seed, seed + 1])
     player = Player(spec, lanes=2, slots=1)
     player.start(0, seed, 0)
-    moving = np.array([True, False])
-    while not len(player.step(net, moving)):
+    while not player.step(net, [0]):
         pass
     rows = player.episode(0).rows(spec)
     data = SimpleNamespace(**{name: torch.from_numpy(column) for name, column in rows.items()})
