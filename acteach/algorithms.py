@@ -407,7 +407,8 @@ def train_online(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCall
         player.start(lane, seed, 0)
     chunk_start = np.zeros(len(lanes), dtype=np.int64)
     while any(log.running for log in logs):
-        moving = [lane for lane, log in enumerate(logs) if log.running]  # each of them starts a chunk here
+        # Every running lane starts a chunk here; it is full after batch_size steps, or ends with its episode.
+        moving = [lane for lane, log in enumerate(logs) if log.running]
         for _ in range(spec.batch_size):
             ended = player.step(net, moving)
             moving = [lane for lane in moving if lane not in ended]
