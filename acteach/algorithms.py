@@ -584,4 +584,7 @@ def train(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCallback | 
     # Values below 1e-38 (a saturated tanh's gradient, squared by Adam) are flushed to zero, as TensorFlow's CPU
     # kernels do; computing with them is up to a hundred times slower, and this flag is the same on any x86-64.
     torch.set_flush_denormal(True)
-    return (train_batch if spec.algorithm == "batch" else train_online)(spec, seeds, on_epoch)
+    # The gradients are written out by hand, so autograd has nothing to record: with it switched off, each tensor
+    # operation goes straight to its kernel (the same kernels, so the same numbers).
+    with torch.inference_mode():
+        return (train_batch if spec.algorithm == "batch" else train_online)(spec, seeds, on_epoch)
