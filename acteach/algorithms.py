@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -135,8 +136,9 @@ def train(spec: ExperimentSpec, seeds: Sequence[int], on_epoch: EpochCallback | 
     algorithm = train_batch if spec.algorithm == "batch" else train_online
     results = {}
     # The gradients are written out by hand, so autograd has nothing to record: with it switched off, each tensor
-    # operation goes straight to its kernel (the same kernels, so the same numbers).
-    with torch.inference_mode():
+    # operation goes straight to its kernel (the same kernels, so the same numbers). A diverging run's NaNs are
+    # recorded as its result (RunResult.diverged_at), not warned about in every product.
+    with torch.inference_mode(), np.errstate(invalid="ignore", over="ignore"):
         for group in lane_groups(spec, seeds):
             results.update((run.seed, run) for run in algorithm(spec, group, on_epoch))
     return [results[seed] for seed in seeds]

@@ -1,38 +1,84 @@
-"""Pinning the CPU math path, so that a run gives the same bits on any x86-64 CPU.
+"""The CPU math path: the kernels a run is computed with, fixed so that Intel and AMD CPUs compute the same bits.
 
-MKL and ATen pick their kernels from the CPU's instruction set; AVX-512 and AVX2 kernels sum in different
-orders, and after a few hundred updates two such runs no longer resemble each other. With MKL's conditional
-numerical reproducibility mode set to AVX2 and ATen's dispatch capped at AVX2, a machine with AVX-512 computes
-what an AVX2-only machine computes. The variables must be set before torch initialises, so the runner starts
-its workers with them, and importing :mod:`acteach` before torch sets them for the importing process too.
+A floating-point sum depends on its order, and the libraries under torch and numpy choose their kernels, and with
+them the order, at run time from the CPU they find. Left alone, an AMD and an Intel machine, or an AVX-512 and an
+AVX2 one, round some sums differently, and a few hundred updates later the same spec and seed are two different
+runs. The pinned path fixes every choice to code that all x86-64 CPUs with AVX2 and FMA run alike:
+
+* **Matrix products** go through numpy's OpenBLAS held to its Haswell kernels (AVX2 and FMA), one thread
+  (:mod:`acteach.matmul`). torch's MKL is no use here: on AMD CPUs it takes its own code path whatever
+  ``MKL_CBWR=AVX2`` asks. What torch still multiplies through MKL (the readable agent's ``torch.nn`` layers)
+  runs on MKL's ``COMPATIBLE`` branch, the one MKL documents for equal results on Intel and compatible CPUs.
+* **Elementwise kernels**: ATen's dispatch is capped at AVX2, and numpy's at x86-64-v3 (AVX2, FMA), so an
+  AVX-512 CPU runs the code an AVX2-only CPU runs.
+* **Threads**: one per process in every library; the runner starts one worker per core.
+
+Each variable must be set before its library loads, so the runner starts its workers with them, and importing
+acteach before torch and numpy sets them for the importing process. What counts is what the libraries report,
+not the variables: :func:`math_path` asks them, and a worker refuses to train on anything else.
+
+The path exists on Linux x86-64 CPUs with AVX2 and FMA (Intel since Haswell, 2013; AMD since Zen, 2017). Elsewhere
+nothing is pinned: a run is still determined by its spec and seed, but its bits may not be the book's.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import functools
 import os
+import platform
+import sys
+import tempfile
 from collections.abc import Iterator
+from pathlib import Path
 
+THREADS = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 PINNED_ENVIRONMENT = {
-    "MKL_CBWR": "AVX2",
+    "OPENBLAS_CORETYPE": "Haswell",
+    "MKL_CBWR": "COMPATIBLE",
     "ATEN_CPU_CAPABILITY": "avx2",
-    "OMP_NUM_THREADS": "1",
-    "MKL_NUM_THREADS": "1",
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",  # numpy's AVX-512 targets (numpy 2.3 and later)
+    **THREADS,
 }
-"""The environment of every training worker."""
+"""The environment of every training worker on a CPU that has the pinned path."""
+
+CPUINFO = Path("/proc/cpuinfo")
+
+PINNED_PATH = {"aten": "AVX2", "blas": "OpenBLAS Haswell, 1 thread", "mkl": "COMPATIBLE", "numpy_simd": "X86_V3"}
+"""What the libraries report on the pinned path (:func:`math_path`)."""
+
+
+@functools.cache
+def has_pinned_path() -> bool:
+    """Whether this CPU can run the pinned path: Linux on x86-64 with AVX2 and FMA."""
+    if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
+        return False
+    try:
+        flags = next(line for line in CPUINFO.read_text().splitlines() if line.startswith("flags"))
+    except (OSError, StopIteration):
+        return False
+    return {"avx2", "fma"} <= set(flags.partition(":")[2].split())
+
+
+def worker_environment() -> dict[str, str]:
+    """The variables a training worker starts with here: the pinned path where the CPU has it, one thread always."""
+    return dict(PINNED_ENVIRONMENT) if has_pinned_path() else dict(THREADS)
 
 
 def pin_this_process() -> None:
-    """Set the pinning variables for this process unless the user set them (effective only before torch loads)."""
-    for name in ("MKL_CBWR", "ATEN_CPU_CAPABILITY"):
-        os.environ.setdefault(name, PINNED_ENVIRONMENT[name])
+    """Set the pinning variables for this process unless the user set them (effective only before the libraries
+    load: import acteach first)."""
+    for name, value in worker_environment().items():
+        os.environ.setdefault(name, value)
 
 
 @contextlib.contextmanager
 def pinned_environment() -> Iterator[None]:
-    """Within the block, processes started from here inherit :data:`PINNED_ENVIRONMENT`."""
-    saved = {name: os.environ.get(name) for name in PINNED_ENVIRONMENT}
-    os.environ.update(PINNED_ENVIRONMENT)
+    """Within the block, processes started from here inherit :func:`worker_environment`."""
+    environment = worker_environment()
+    saved = {name: os.environ.get(name) for name in environment}
+    os.environ.update(environment)
     try:
         yield
     finally:
@@ -43,19 +89,96 @@ def pinned_environment() -> Iterator[None]:
                 os.environ[name] = value
 
 
-def is_pinned() -> bool:
-    """True when this process's torch computes on the pinned path."""
+def math_path() -> dict[str, str]:
+    """What this process's libraries report they compute with: ATen's instruction set, numpy's BLAS with its kernel
+    set and threads, MKL's reproducibility branch (``"none"`` without MKL) and numpy's widest dispatch target."""
     import torch
 
-    return (os.environ.get("MKL_CBWR") == PINNED_ENVIRONMENT["MKL_CBWR"]
-            and torch.backends.cpu.get_cpu_capability() in ("AVX2", "DEFAULT"))
+    return {"aten": torch.backends.cpu.get_cpu_capability(), "blas": _numpy_blas(), "mkl": _mkl_branch(),
+            "numpy_simd": _numpy_simd()}
+
+
+def is_pinned() -> bool:
+    """True when this process computes on the pinned path."""
+    return math_path() == PINNED_PATH
 
 
 def check_pinned() -> None:
-    """Raise if this process does not compute on the pinned path (a worker started without the variables)."""
-    if not is_pinned():
-        import torch
+    """Raise unless this process computes on the pinned path, on a CPU that has one (a worker started without
+    the variables, or a process that loaded torch or numpy before acteach)."""
+    if not has_pinned_path():
+        return
+    here = math_path()
+    wrong = [f"{name} {here[name]} (pinned: {PINNED_PATH[name]})" for name in PINNED_PATH
+             if here[name] != PINNED_PATH[name]]
+    if wrong:
+        raise RuntimeError(f"not on the pinned CPU math path: {'; '.join(wrong)}; start the process with "
+                           "acteach.cpu.PINNED_ENVIRONMENT set, or import acteach before torch and numpy")
 
-        raise RuntimeError("torch is not on the pinned CPU path (MKL_CBWR="
-                           f"{os.environ.get('MKL_CBWR')!r}, capability {torch.backends.cpu.get_cpu_capability()}); "
-                           "set MKL_CBWR=AVX2 and ATEN_CPU_CAPABILITY=avx2 before torch is imported")
+
+def _numpy_blas() -> str:
+    """numpy's OpenBLAS as it reports itself: its kernel set and thread count."""
+    library = _openblas()
+    if library is None:
+        return "not OpenBLAS"
+    prefix, suffix = _openblas_naming(library)
+    corename = getattr(library, f"{prefix}openblas_get_corename{suffix}")
+    corename.restype = ctypes.c_char_p
+    threads = getattr(library, f"{prefix}openblas_get_num_threads{suffix}")()
+    return f"OpenBLAS {corename().decode()}, {threads} thread{'s' * (threads != 1)}"
+
+
+@functools.cache
+def _openblas() -> ctypes.CDLL | None:
+    """The OpenBLAS library numpy loaded (the one its wheels bundle), or None."""
+    import numpy
+
+    folder = Path(numpy.__file__).resolve().parent.parent / "numpy.libs"
+    for path in sorted(folder.glob("*openblas*")):
+        library = ctypes.CDLL(str(path))  # already loaded by numpy: this returns the same library
+        if _openblas_naming(library) is not None:
+            return library
+    return None
+
+
+def _openblas_naming(library: ctypes.CDLL) -> tuple[str, str] | None:
+    """The prefix and suffix of the library's exported names (scipy-openblas renames them)."""
+    for prefix, suffix in (("scipy_", "64_"), ("scipy_", ""), ("", "64_"), ("", "")):
+        if hasattr(library, f"{prefix}openblas_get_corename{suffix}"):
+            return prefix, suffix
+    return None
+
+
+@functools.cache
+def _mkl_branch() -> str:
+    """MKL's reproducibility branch as MKL itself reports it in its verbose log (it falls back to AUTO where it
+    does not support the branch asked for), or ``"none"`` where torch has no MKL."""
+    import torch
+
+    if not torch.backends.mkl.is_available():
+        return "none"
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with tempfile.TemporaryFile() as log:
+        os.dup2(log.fileno(), 1)  # MKL writes its log to the C-level standard output
+        try:
+            with torch.backends.mkl.verbose(torch.backends.mkl.VERBOSE_ON):
+                torch.bmm(torch.ones(2, 8, 8), torch.ones(2, 8, 8))
+            libc.fflush(None)
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+        log.seek(0)
+        words = log.read().decode(errors="replace").split()
+    return next((word.removeprefix("CNR:").split(",")[0] for word in words if word.startswith("CNR:")), "unknown")
+
+
+def _numpy_simd() -> str:
+    """The widest of numpy's dispatch targets enabled here (``X86_V3``: AVX2 and FMA; ``X86_V4``: AVX-512)."""
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:  # numpy < 2
+        from numpy.core import _multiarray_umath as umath
+    enabled = [target for target in umath.__cpu_dispatch__ if umath.__cpu_features__.get(target)]
+    return enabled[-1] if enabled else "baseline"

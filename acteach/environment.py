@@ -28,6 +28,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 
+from . import cpu
 from .report import seed_ranges
 from .results import ExperimentResults
 from .specs import SPECS, VARIANTS, ExperimentSpec
@@ -39,23 +40,15 @@ CHECK_SEEDS = range(5)
 """Seeds of the cheap subset that ``scripts/check_hashes.py`` trains on another machine."""
 
 ENVIRONMENT_LABELS = {"python": "Python", "torch": "torch", "numpy": "numpy", "gymnasium": "gymnasium",
-                      "machine": "CPU architecture", "cpu_math": "CPU math path"}
-"""What makes an environment the pinned one, in the order the report prints it."""
+                      "machine": "CPU architecture", "aten": "ATen kernels", "blas": "matrix products",
+                      "mkl": "MKL branch", "numpy_simd": "numpy kernels"}
+"""What makes an environment the pinned one, in the order the report prints it; the last four are the CPU math
+path as the libraries report it (:func:`acteach.cpu.math_path`)."""
 
 
 def check_specs() -> list[ExperimentSpec]:
     """The quick version of every experiment and variant: a few epochs each, every code path of the book."""
     return [spec.quick() for spec in (*SPECS.values(), *VARIANTS.values())]
-
-
-def cpu_math_path() -> str:
-    """The kernels torch uses here: ATen's instruction set, and MKL's reproducibility mode where MKL is used."""
-    import torch
-
-    path = torch.backends.cpu.get_cpu_capability()
-    if torch.backends.mkl.is_available():
-        path += f", MKL_CBWR={os.environ.get('MKL_CBWR', 'unset')}"
-    return path
 
 
 def current_environment() -> dict[str, str]:
@@ -66,7 +59,7 @@ def current_environment() -> dict[str, str]:
 
     return {"python": platform.python_version().rsplit(".", 1)[0], "torch": torch.__version__,
             "numpy": numpy.__version__, "gymnasium": gymnasium.__version__, "machine": platform.machine(),
-            "cpu_math": cpu_math_path()}
+            **cpu.math_path()}
 
 
 @functools.cache
@@ -95,7 +88,8 @@ def environment_report(here: dict[str, str] | None = None) -> str:
         return ("This is the pinned environment, the one the book was computed in:\n"
                 f"  Python {book['python']}, torch {book['torch']}, numpy {book['numpy']}, "
                 f"gymnasium {book['gymnasium']},\n"
-                f"  CPU {book['machine']}, math path {book['cpu_math']}.\n"
+                f"  CPU {book['machine']}; ATen {book['aten']}, {book['blas']},\n"
+                f"  MKL {book['mkl']}, numpy {book['numpy_simd']}.\n"
                 "Runs here are expected to give the book's numbers bit for bit\n"
                 "(compare_with_book says after training whether they did).")
     lines = ["This is not the pinned environment. Runs here are determined by spec and seed\n"

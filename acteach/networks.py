@@ -22,9 +22,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 from torch import Tensor
 
+from .matmul import matmul
 from .specs import ExperimentSpec
 
 
@@ -82,7 +84,22 @@ class MLP:
                 offset += count
         if offset != parameters.numel():
             raise ValueError(f"MLP{self.sizes} needs {offset} parameters, got a slice of {parameters.numel()}")
-        self.transposed_weights = [weight.transpose(1, 2) for weight in self.weights]  # views follow every update
+        self._view_as_arrays()
+
+    def _view_as_arrays(self) -> None:
+        # The products go through numpy (acteach.matmul), on arrays that share the tensors' memory: made once,
+        # they see every in-place update.
+        self._weight_arrays = [weight.detach().numpy() for weight in self.weights]
+        self._transposed_weight_arrays = [weight.transpose(0, 2, 1) for weight in self._weight_arrays]
+        self._weight_grad_arrays = [grads.numpy() for grads in self.weight_grads]
+
+    def __getstate__(self) -> dict:
+        # A copy of the arrays would no longer share the copied tensors' memory: they are made anew instead.
+        return {name: value for name, value in vars(self).items() if not name.endswith("_arrays")}
+
+    def __setstate__(self, state: dict) -> None:
+        vars(self).update(state)
+        self._view_as_arrays()
 
     @staticmethod
     def parameter_count(sizes: Sequence[int]) -> int:
@@ -100,29 +117,32 @@ class MLP:
                 torch.nn.init.trunc_normal_(kernel, 0.0, std, -2 * std, 2 * std, generator=generator)
             bias[lane].zero_()
 
-    def forward(self, x: Tensor) -> tuple[Tensor, list[Tensor]]:
+    def forward(self, x: Tensor) -> tuple[Tensor, list[np.ndarray]]:
         """The output ``(lanes, rows, sizes[-1])``, and the inputs of every layer (what :meth:`backward` needs)."""
         inputs = []
         last = len(self.weights) - 1
-        for index, (weight, bias) in enumerate(zip(self.weights, self.biases)):
-            inputs.append(x)
-            x = torch.baddbmm(bias, x, weight)
+        layer_input, output = x.numpy(), x
+        for index, (weight, bias) in enumerate(zip(self._weight_arrays, self.biases)):
+            inputs.append(layer_input)
+            layer_input = matmul(layer_input, weight)
+            output = torch.from_numpy(layer_input).add_(bias)  # in place: layer_input holds the same numbers
             if index < last or self.activate_output:
-                x = self.activation.forward_(x)
-        inputs.append(x)
-        return x, inputs
+                self.activation.forward_(output)
+        inputs.append(layer_input)
+        return output, inputs
 
-    def backward(self, inputs: list[Tensor], d_out: Tensor, need_input_grad: bool) -> Tensor | None:
+    def backward(self, inputs: list[np.ndarray], d_out: Tensor, need_input_grad: bool) -> Tensor | None:
         """Write dLoss/dparameters into the gradient views; return dLoss/dinput when asked. ``d_out`` is used up."""
         d = d_out
         last = len(self.weights) - 1
         for index in range(last, -1, -1):
             if index < last or self.activate_output:
-                d = self.activation.backward_(d, inputs[index + 1])
-            torch.bmm(inputs[index].transpose(1, 2), d, out=self.weight_grads[index])
+                d = self.activation.backward_(d, torch.from_numpy(inputs[index + 1]))
+            d_array = d.numpy()
+            matmul(inputs[index].transpose(0, 2, 1), d_array, out=self._weight_grad_arrays[index])
             torch.sum(d, 1, keepdim=True, out=self.bias_grads[index])
             if index > 0 or need_input_grad:
-                d = torch.bmm(d, self.transposed_weights[index])
+                d = torch.from_numpy(matmul(d_array, self._transposed_weight_arrays[index]))
         return d if need_input_grad else None
 
 

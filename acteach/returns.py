@@ -15,6 +15,8 @@ from functools import lru_cache
 import torch
 from torch import Tensor
 
+from .matmul import matmul
+
 
 def reward_to_go_elementwise(rewards: Sequence[float], gamma: float = 1.0) -> list[float]:
     """G_t = sum_{k=t}^{T-1} gamma^(k-t) r_k for every t, by the backward recursion G_t = r_t + gamma G_{t+1}."""
@@ -29,14 +31,16 @@ def reward_to_go_elementwise(rewards: Sequence[float], gamma: float = 1.0) -> li
 def reward_to_go(rewards: Tensor, gamma: float = 1.0) -> Tensor:
     """G = D r, with the discount matrix D[t, k] = gamma^(k-t) for k >= t and 0 below the diagonal.
 
-    One matrix-vector product instead of a loop; computed in float64 and returned in ``rewards``' dtype.
+    One matrix-vector product instead of a loop (:func:`acteach.matmul.matmul`); computed in float64 and
+    returned in ``rewards``' dtype.
     ``rewards`` is one episode, a 1-D tensor.
     """
     if rewards.dim() != 1:
         raise ValueError(f"rewards must be a 1-D tensor (one episode), got shape {tuple(rewards.shape)}")
     length = rewards.shape[0]
     discounts = _discount_matrix(float(gamma), _capacity(length))[:length, :length]
-    return (discounts @ rewards.to(torch.float64)).to(rewards.dtype)
+    column = rewards.to(torch.float64).numpy()[:, None]
+    return torch.from_numpy(matmul(discounts.numpy(), column)[:, 0]).to(rewards.dtype)
 
 
 def monte_carlo_targets_elementwise(rewards: Sequence[float], gamma: float, discounted: bool) -> list[float]:

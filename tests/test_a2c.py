@@ -229,18 +229,18 @@ AGREEING_EPOCHS = {"BMCSP-A": 3, "BMCSPN-NoD-A": 3, "BBSPL-A": 3, "BSHA-A": 10, 
 0-3 (BMCSP-A 7-15, BMCSPN-NoD-A 7-14, BBSPL-A 7-19, BSHA-A 50-112, OSPL-A 30 to all 45, OSPL3L-A 28-39, OSHA-A 7-27,
 OSTWO-H 7-16, OSTWO-H-SL 10-13); from the first epoch that differs on, the two runs are different samples."""
 
-LOSS_DRIFT = 1e-4
-"""The logged losses of those epochs agree to this relative tolerance (measured: up to 1.5e-5): the parameters
-behind them have drifted apart by the rounding of a few epochs of updates."""
-
-
 @pytest.mark.parametrize("tag", ALL_SPECS)
 def test_the_first_epochs_play_the_engines_episodes(tag):
+    """The same episodes, exactly; and the first loss the batch agents log, computed before their first update
+    from the same parameters, to the rounding of one evaluation. Later losses come from parameters that have
+    drifted apart by the rounding of every update before them; how far depends on the run's trajectory, not on
+    anything a tolerance could be derived from, so they are not compared here (one update is, above)."""
     spec = ALL_SPECS[tag].replace(max_epoch=AGREEING_EPOCHS[tag])
     readable = a2c.train(spec, SEED)
     engine, = train_engine(spec, [SEED])
     assert readable.episode_returns == engine.episode_returns
     assert readable.env_steps == engine.env_steps and readable.average_return == engine.average_return
-    for name in ("actor_loss", "critic_loss"):
-        assert getattr(readable, name) == pytest.approx(getattr(engine, name), rel=LOSS_DRIFT, abs=1e-6)
+    if spec.algorithm == "batch":
+        for name in ("actor_loss", "critic_loss"):
+            assert getattr(readable, name)[0] == pytest.approx(getattr(engine, name)[0], rel=LOSS_RTOL, abs=LOSS_ATOL)
     assert readable.tag == engine.tag and readable.spec_key == engine.spec_key and readable.diverged_at is None

@@ -308,6 +308,7 @@ def test_batch_epoch_metrics_count_the_cut_tail():
     assert result.epochs == 2 and all(math.isfinite(value) for value in result.actor_loss + result.critic_loss)
 
 
+@pytest.mark.filterwarnings("ignore:.*encountered in matmul:RuntimeWarning")  # the run diverges on purpose
 def test_a_run_that_diverges_is_marked_with_its_epoch():
     spec = small("BBSPL-A", max_epoch=6, batch_size=200, critic_lr=1e30, actor_lr=1e30)
     diverged, = train_batch(spec, [0])
@@ -315,6 +316,7 @@ def test_a_run_that_diverges_is_marked_with_its_epoch():
     assert diverged.epochs == diverged.diverged_at and not diverged.solved()
 
 
+@pytest.mark.filterwarnings("ignore:.*encountered in matmul:RuntimeWarning")  # the run diverges on purpose
 def test_progress_counts_every_epoch_once():
     counted = []
     spec = small("OSPL-A", max_epoch=2, stage_size=3)

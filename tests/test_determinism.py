@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from acteach.algorithms import train
-from acteach.cpu import PINNED_ENVIRONMENT
+from acteach.cpu import CPUINFO, PINNED_ENVIRONMENT
 from acteach.specs import get_spec
 
 SHORT = {
@@ -19,9 +19,10 @@ SHORT = {
     "two_input": get_spec("OSTWO-H").replace(max_epoch=2, stage_size=10),
 }
 
-# An AVX2-only CPU, simulated on an AVX-512 machine: MKL, oneDNN and numpy are kept from AVX-512 code paths.
-SIMULATED_AVX2 = {"MKL_ENABLE_INSTRUCTIONS": "AVX2", "ONEDNN_MAX_CPU_ISA": "AVX2",
-                  "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+# An AVX2-only CPU, simulated on an AVX-512 machine: MKL and oneDNN are kept from AVX-512 code paths too (the
+# pinned path already keeps ATen, numpy and OpenBLAS from them).
+SIMULATED_AVX2 = {"MKL_ENABLE_INSTRUCTIONS": "AVX2", "ONEDNN_MAX_CPU_ISA": "AVX2"}
+HAS_AVX512 = "avx512f" in CPUINFO.read_text() if CPUINFO.exists() else False
 
 
 @pytest.mark.parametrize("kind", SHORT)
@@ -54,6 +55,7 @@ def hashes_in_subprocess(environment: dict[str, str]) -> dict[str, list[str]]:
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not HAS_AVX512, reason="the simulation hides AVX-512, which this CPU does not have")
 def test_pinned_runs_are_identical_on_an_avx512_cpu_and_a_simulated_avx2_cpu():
     pinned = hashes_in_subprocess(PINNED_ENVIRONMENT)
     simulated = hashes_in_subprocess({**PINNED_ENVIRONMENT, **SIMULATED_AVX2})

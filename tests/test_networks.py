@@ -17,6 +17,19 @@ LAYOUTS = {
 }
 
 
+class AutogradMLP(MLP):
+    """The engine's layers with their products in torch, which autograd can differentiate (the engine's go
+    through numpy)."""
+
+    def forward(self, x):
+        last = len(self.weights) - 1
+        for index, (weight, bias) in enumerate(zip(self.weights, self.biases)):
+            x = torch.baddbmm(bias, x, weight)
+            if index < last or self.activate_output:
+                x = self.activation.forward_(x)
+        return x, None
+
+
 def twin_with_autograd(net: ActorCritic) -> tuple[ActorCritic, torch.Tensor]:
     """The same network on a copy of its parameters that autograd tracks."""
     theta = net.parameters.detach().clone().requires_grad_(True)
@@ -28,8 +41,8 @@ def twin_with_autograd(net: ActorCritic) -> tuple[ActorCritic, torch.Tensor]:
             continue
         block = region(net, name)
         count = block.stop - block.start
-        setattr(twin, name, MLP(part.sizes, part.activation, part.activate_output, theta[block],
-                                torch.zeros(count), lanes=LANES))
+        setattr(twin, name, AutogradMLP(part.sizes, part.activation, part.activate_output, theta[block],
+                                        torch.zeros(count), lanes=LANES))
     return twin, theta
 
 
