@@ -17,9 +17,11 @@ exclude_patterns:
   - .pytest_cache
   - "*.egg-info"
 
+# The book shows the notebooks' committed outputs: the test command re-executes every notebook under nbval and
+# compares each output with them, so the pages render exactly what was verified (scripts/execute_notebooks.py
+# writes them).
 execute:
-  execute_notebooks: force
-  timeout: 1800
+  execute_notebooks: "off"
 
 parse:
   myst_enable_extensions:

@@ -14,27 +14,22 @@ Each notebook asks both questions, in two calls:
 The book's hashes ship with the package (``acteach/data/book_hashes.json``): for every recorded run, the
 :meth:`~acteach.record.RunResult.result_hash` of everything it computed, keyed by the spec's
 :meth:`~acteach.specs.ExperimentSpec.key` and the seed, so quick versions, variants and sweeps are recorded as
-any experiment is. ``scripts/record_hashes.py`` writes the file; ``scripts/check_hashes.py`` trains
-:func:`check_specs` and compares.
+any experiment is, beside the stored runs themselves (:mod:`acteach.store`). ``scripts/record_results.py`` writes
+them; ``scripts/check_hashes.py`` trains :func:`check_specs` and compares. A run replayed from the stored results
+(``ACTEACH_REPLAY=1``) was not computed here, so it says nothing about this machine: the comparison counts it
+apart.
 """
 
 from __future__ import annotations
 
-import functools
-import json
-import os
 import platform
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from importlib import resources
 
-from . import cpu
+from . import cpu, store
 from .report import seed_ranges
 from .results import ExperimentResults
 from .specs import SPECS, VARIANTS, ExperimentSpec
-
-HASHES_FORMAT = "acteach-book-hashes/1"
-HASHES_FILE = "book_hashes.json"
 
 CHECK_SEEDS = range(5)
 """Seeds of the cheap subset that ``scripts/check_hashes.py`` trains on another machine."""
@@ -62,14 +57,9 @@ def current_environment() -> dict[str, str]:
             **cpu.math_path()}
 
 
-@functools.cache
 def book_record() -> dict:
     """The contents of ``acteach/data/book_hashes.json``: the book's environment and its runs' hashes."""
-    text = resources.files(__package__).joinpath("data", HASHES_FILE).read_text(encoding="utf-8")
-    record = json.loads(text)
-    if record.get("format") != HASHES_FORMAT:
-        raise ValueError(f"{HASHES_FILE}: format is {record.get('format')!r}, expected {HASHES_FORMAT!r}")
-    return record
+    return store.index()
 
 
 def environment_differences(here: dict[str, str] | None = None) -> dict[str, tuple[str, str]]:
@@ -133,17 +123,27 @@ class Comparison:
     differing: list = field(default_factory=list)
     unrecorded: list = field(default_factory=list)
     """Runs whose spec and seed the book did not record (nothing to compare with)."""
+    replayed: list = field(default_factory=list)
+    """Runs taken from the book's stored results, not computed here (nothing to learn from comparing them)."""
 
     @property
     def runs(self) -> int:
-        return len(self.matching) + len(self.differing) + len(self.unrecorded)
+        return len(self.matching) + len(self.differing) + len(self.unrecorded) + len(self.replayed)
 
     def text(self) -> str:
-        experiments = len({run.spec_key for run in self.matching + self.differing + self.unrecorded})
-        if not self.differing and not self.unrecorded:
+        everything = self.matching + self.differing + self.unrecorded + self.replayed
+        experiments = len({run.spec_key for run in everything})
+        if self.replayed and len(self.replayed) == self.runs:
+            return (f"{_count(self.runs, 'run')} of {_count(experiments, 'experiment')}: replayed from the book's "
+                    f"stored results ({store.REPLAY_VARIABLE}=1), not trained here;\n"
+                    f"{store.REPLAY_VARIABLE}=0 trains them and compares them with the book's.")
+        if not self.differing and not self.unrecorded and not self.replayed:
             return (f"{_count(self.runs, 'run')} of {_count(experiments, 'experiment')}: all give the book's "
                     "results bit for bit (their result hashes are the book's).")
         lines = []
+        if self.replayed:
+            lines.append(f"{len(self.replayed)} of {_count(self.runs, 'run')} replayed from the book's stored "
+                         "results, not trained here.")
         if self.differing:
             lines.append(f"{len(self.differing)} of {_count(self.runs, 'run')} differ from the book's:")
             lines += [f"  {tag}: seeds {seeds}" for tag, seeds in _by_experiment(self.differing)]
@@ -166,7 +166,9 @@ def compare(results: object, record: dict | None = None) -> Comparison:
     comparison = Comparison()
     for run in _runs(results):
         expected = recorded.get(run.spec_key, {}).get("hashes", {}).get(str(run.seed))
-        if expected is None:
+        if getattr(run, "replayed", False):
+            comparison.replayed.append(run)
+        elif expected is None:
             comparison.unrecorded.append(run)
         elif expected == run.result_hash():
             comparison.matching.append(run)

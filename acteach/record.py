@@ -47,18 +47,23 @@ class RunResult:
     """SHA-256 of the final parameters' bytes."""
     wall_seconds: float = field(default=0.0, compare=False)
     """How long the run took; not part of :meth:`result_hash`."""
+    replayed: bool = field(default=False, compare=False)
+    """Taken from the book's stored results (:mod:`acteach.store`) instead of trained; not part of
+    :meth:`to_dict` or :meth:`result_hash`."""
 
     @staticmethod
     def hash_parameters(parameters: np.ndarray) -> str:
         return hashlib.sha256(np.ascontiguousarray(parameters).tobytes()).hexdigest()
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        data = asdict(self)
+        data.pop("replayed")
+        return data
 
     @classmethod
     def from_dict(cls, data: dict) -> RunResult:
         names = {f.name for f in fields(cls)}
-        missing = names - set(data) - {"wall_seconds"}
+        missing = names - set(data) - {"wall_seconds", "replayed"}
         if missing:
             raise ValueError(f"run result lacks {', '.join(sorted(missing))}")
         return cls(**{name: data[name] for name in names if name in data})

@@ -23,7 +23,7 @@ import warnings
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
-from . import cpu
+from . import cpu, store
 from .record import RunResult
 from .results import ExperimentResults
 from .specs import ExperimentSpec
@@ -41,12 +41,23 @@ def code_version() -> str:
     """Hash of the code that determines a run's numbers, and of the versions of the libraries it uses.
 
     The code is every module of :data:`_TRAINING_MODULES` and every acteach module they import, directly or not,
-    found by reading their import statements.
+    found by reading their import statements; of each, what it computes (:func:`computed_code`), not what its
+    docstrings and comments say.
     """
     import gymnasium
     import numpy
     import torch
 
+    digest = hashlib.sha256()
+    for name in sorted(training_modules()):
+        digest.update(computed_code((Path(__file__).parent / f"{name}.py").read_bytes()).encode())
+    digest.update(f"{torch.__version__} {numpy.__version__} {gymnasium.__version__}".encode())
+    digest.update(json.dumps(cpu.PINNED_ENVIRONMENT, sort_keys=True).encode())
+    return digest.hexdigest()[:12]
+
+
+def training_modules() -> set[str]:
+    """The acteach modules a training worker's numbers depend on: :data:`_TRAINING_MODULES` and what they import."""
     package = Path(__file__).parent
     modules, todo = set(), list(_TRAINING_MODULES)
     while todo:
@@ -58,12 +69,22 @@ def code_version() -> str:
                     todo.append(node.module.removeprefix("acteach."))
                 elif isinstance(node, ast.ImportFrom) and node.level == 1:  # from .x import y, from . import x
                     todo.extend([node.module] if node.module else [alias.name for alias in node.names])
-    digest = hashlib.sha256()
-    for name in sorted(modules):
-        digest.update((package / f"{name}.py").read_bytes())
-    digest.update(f"{torch.__version__} {numpy.__version__} {gymnasium.__version__}".encode())
-    digest.update(json.dumps(cpu.PINNED_ENVIRONMENT, sort_keys=True).encode())
-    return digest.hexdigest()[:12]
+    return modules
+
+
+def computed_code(source: bytes) -> str:
+    """A module's syntax tree without its docstrings (any statement that is only a string) and, as in every
+    syntax tree, without comments or layout: editing what the code says leaves this unchanged."""
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        for field in ("body", "orelse", "finalbody"):
+            statements = getattr(node, field, None)
+            if isinstance(statements, list):
+                kept = [statement for statement in statements if not (
+                    isinstance(statement, ast.Expr) and isinstance(statement.value, ast.Constant)
+                    and isinstance(statement.value.value, str))]
+                setattr(node, field, kept or ([ast.Pass()] if statements else []))
+    return ast.dump(tree)
 
 
 def cache_dir() -> Path:
@@ -99,7 +120,7 @@ def load_cached(spec: ExperimentSpec, seed: int, directory: Path | None = None) 
     return result
 
 
-def store(spec: ExperimentSpec, result: RunResult, directory: Path | None = None) -> Path:
+def cache_run(spec: ExperimentSpec, result: RunResult, directory: Path | None = None) -> Path:
     """Write one run to the cache atomically (a temporary file renamed into place)."""
     path = cache_path(spec, result.seed, directory)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -137,16 +158,20 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
 
     Runs train on this machine's cores (``workers`` processes, one per core by default), or on the Ray cluster at
     ``ray_address`` (default ``$ACTEACH_RAY_ADDRESS``; see :mod:`acteach.cluster`). Either way each run is cached
-    as soon as its task finishes.
+    as soon as its task finishes. With ``ACTEACH_REPLAY=1``, a run the cache lacks and the book stores is taken
+    from the book's stored results (:mod:`acteach.store`) instead of trained.
     """
     seeds = check_seeds(seeds)
     if len({spec.tag for spec in specs}) != len(specs):
         raise ValueError("specs must have distinct tags")
     found: dict[tuple[str, int], RunResult] = {}
     todo: list[tuple[ExperimentSpec, int]] = []
+    replay = use_cache and store.replay_enabled()
     for spec in specs:
         for seed in seeds:
             cached = load_cached(spec, seed) if use_cache else None
+            if cached is None and replay:
+                cached = store.stored_run(spec, seed, code_version())
             if cached is None:
                 todo.append((spec, seed))
             else:
@@ -157,7 +182,7 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
             for result in results:
                 found[spec.tag, result.seed] = result
                 if use_cache:
-                    store(spec, result)
+                    cache_run(spec, result)
             if on_task is not None:
                 on_task(spec, [result.seed for result in results], seconds)
     return {spec.tag: ExperimentResults(spec, [found[spec.tag, seed] for seed in seeds]) for spec in specs}

@@ -5,28 +5,35 @@ Prints, in one run and on empty caches:
 * the full reproduction (the eight experiments, full specs, every core) with 5 seeds and with the book's N seeds:
   each wall time, their ratio, each experiment's worker-seconds and environment steps per second, and how far
   each wall time is from its floor, the worker-seconds divided by the cores;
+* the same N-seed reproduction computed by the code of the previous CPU math path (``--baseline``, the commit
+  before the vendor-neutral path: MKL's matrix products with ``MKL_CBWR=AVX2``), and the ratio of the two;
 * where the time goes: a batch agent's critic fitting against this core's matrix-multiply rate (FLOP-bound), and
   an online update against the cost of dispatching its tensor operations (dispatch-bound);
 * online actor-critic at the OSPL-A spec with 5 seeds on every core, and SB3 A2C doing the same kind of work as its
   users would: one process per core, one env each, a [32, 32] network, n_steps 8.
 
-    python benchmarks/speed.py [--seeds 30] [--skip-full] [--sb3-steps 20000] [--quick]
+    python benchmarks/speed.py [--seeds 30] [--skip-full] [--baseline REF] [--sb3-steps 20000] [--quick]
 
-``--quick`` trains the experiments' quick versions: a test of this script, not speed figures.
+Each reproduction trains in a process of its own, on the code it names (this checkout, or the baseline commit
+exported from git), so the two paths are measured alike. ``--quick`` trains the experiments' quick versions: a
+test of this script, not speed figures.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
-from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import acteach  # noqa: F401  (before torch: pins this process's CPU math path, as in the workers)
+
+REPO = Path(__file__).resolve().parents[1]
 
 SB3_SCRIPT = """
 import sys, time, warnings
@@ -39,58 +46,90 @@ model = A2C("MlpPolicy", "CartPole-v0", n_steps=8, policy_kwargs=dict(net_arch=[
 model.learn(steps)
 """
 
-TARGET_RATIO, TARGET_SECONDS = 3.5, 12 * 60
-"""The book's N-seed reproduction takes at most 3.5 times the 5-seed one, and at most 12 minutes, on 2 cores."""
+REPRODUCTION_SCRIPT = """
+import json, os, sys, tempfile, time
+os.environ["ACTEACH_CACHE"] = tempfile.mkdtemp(prefix="acteach-speed-")
+from acteach.runner import run_many
+from acteach.specs import SPECS
+specs = [spec.quick() if sys.argv[2] == "quick" else spec for spec in SPECS.values()]
+work = {spec.tag: 0.0 for spec in specs}
+def count(spec, seeds, seconds):
+    work[spec.tag] += seconds
+start = time.perf_counter()
+results = run_many(specs, range(int(sys.argv[1])), progress=False, on_task=count)
+wall = time.perf_counter() - start
+steps = {tag: sum(run.env_steps[-1] for run in experiment.runs if run.env_steps) for tag, experiment in results.items()}
+print(json.dumps({"wall": wall, "work": work, "steps": steps}))
+"""
+
+BASELINE = "04d0013"
+"""The last commit on the previous CPU math path: MKL's batched matrix products with ``MKL_CBWR=AVX2``, which MKL
+honours on Intel CPUs only."""
+
+TARGET_RATIO, TARGET_SECONDS, TARGET_PATH_RATIO = 3.5, 12 * 60, 1.25
+"""The book's N-seed reproduction takes at most 3.5 times the 5-seed one and at most 12 minutes on 2 cores, and
+on the vendor-neutral path at most 1.25 times what it took on the previous path on the same machine."""
 
 
-def timed_run(specs, seeds, workers):
-    """Train on an empty cache; returns (wall seconds, results by tag, worker-seconds by tag)."""
-    from acteach.runner import run_many
-
-    worker_seconds = defaultdict(float)
-
-    def count(spec, _, seconds):
-        worker_seconds[spec.tag] += seconds
-
-    with tempfile.TemporaryDirectory() as cache:
-        os.environ["ACTEACH_CACHE"] = cache
-        start = time.perf_counter()
-        results = run_many(specs, seeds, workers=workers, progress=False, on_task=count)
-        return time.perf_counter() - start, results, worker_seconds
+def reproduction(seeds: int, quick: bool, code: Path = REPO) -> dict:
+    """The full reproduction with ``seeds`` seeds, trained by the acteach package in ``code`` on an empty cache:
+    {"wall": seconds, "work": worker-seconds by tag, "steps": env steps by tag}."""
+    env = dict(os.environ, PYTHONPATH=str(code), ACTEACH_REPLAY="0", ACTEACH_PROGRESS="0")
+    done = subprocess.run([sys.executable, "-c", REPRODUCTION_SCRIPT, str(seeds), "quick" if quick else "full"],
+                          env=env, cwd=tempfile.gettempdir(), check=True, capture_output=True, text=True)
+    return json.loads(done.stdout.splitlines()[-1])
 
 
-def steps_of(experiment) -> int:
-    return sum(run.env_steps[-1] for run in experiment.runs if run.env_steps)
+def exported(ref: str, destination: Path) -> Path:
+    """The acteach package of commit ``ref``, exported from git into ``destination``."""
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", ref, "acteach"], check=True, capture_output=True)
+    subprocess.run(["tar", "-x", "-C", str(destination)], input=archive.stdout, check=True)
+    return destination
 
 
-def full_reproductions(specs, seeds: int, cores: int) -> None:
-    """The 5-seed and the N-seed full reproductions, one after the other, compared."""
-    runs = {count: timed_run(specs, range(count), cores) for count in (5, seeds)}
-    print(f"\nfull reproduction ({len(specs)} experiments, full specs, empty cache, {cores} workers)")
+def full_reproductions(seeds: int, cores: int, baseline: str | None, quick: bool) -> None:
+    """The 5-seed and the N-seed full reproductions, compared; and the N-seed one on the baseline's code."""
+    runs = {count: reproduction(count, quick) for count in (5, seeds)}
+    tags = list(runs[5]["work"])
+    print(f"\nfull reproduction ({len(tags)} experiments, full specs, empty cache, {cores} workers)")
     print(f"{'experiment':<14}{'worker s, 5':>13}{f'worker s, {seeds}':>14}{'ratio':>7}{f'env steps, {seeds}':>17}"
           f"{'steps/s':>9}")
-    for spec in specs:
-        few, many = runs[5][2][spec.tag], runs[seeds][2][spec.tag]
-        steps = steps_of(runs[seeds][1][spec.tag])
-        print(f"{spec.tag:<14}{few:>13.1f}{many:>14.1f}{many / few:>7.1f}{steps:>17}{steps / many:>9.0f}")
-    for count, (wall, _, worker_seconds) in runs.items():
-        work = sum(worker_seconds.values())
+    for tag in tags:
+        few, many, steps = runs[5]["work"][tag], runs[seeds]["work"][tag], runs[seeds]["steps"][tag]
+        print(f"{tag:<14}{few:>13.1f}{many:>14.1f}{many / few:>7.1f}{steps:>17}{steps / many:>9.0f}")
+    for count, run in runs.items():
+        work = sum(run["work"].values())
         floor = work / cores
-        print(f"{count:>2} seeds: {wall:6.1f} s wall; {work:6.1f} worker-seconds, floor {floor:6.1f} s "
-              f"(worker-seconds / {cores} cores); wall = floor + {100 * (wall / floor - 1):.0f}%")
-    ratio, wall = runs[seeds][0] / runs[5][0], runs[seeds][0]
-    work_ratio = sum(runs[seeds][2].values()) / sum(runs[5][2].values())
+        print(f"{count:>2} seeds: {run['wall']:6.1f} s wall; {work:6.1f} worker-seconds, floor {floor:6.1f} s "
+              f"(worker-seconds / {cores} cores); wall = floor + {100 * (run['wall'] / floor - 1):.0f}%")
+    ratio, wall = runs[seeds]["wall"] / runs[5]["wall"], runs[seeds]["wall"]
+    work_ratio = sum(runs[seeds]["work"].values()) / sum(runs[5]["work"].values())
     print(f"{seeds} seeds / 5 seeds: {ratio:.2f}x the wall time (target <= {TARGET_RATIO}x: "
           f"{'met' if ratio <= TARGET_RATIO else 'missed'}), {work_ratio:.2f}x the worker-seconds; {wall / 60:.1f} "
           f"min (target <= {TARGET_SECONDS // 60} min: {'met' if wall <= TARGET_SECONDS else 'missed'})")
+    if baseline is None:
+        return
+    with tempfile.TemporaryDirectory() as folder:
+        old = reproduction(seeds, quick, exported(baseline, Path(folder)))
+    new = runs[seeds]
+    print(f"\n{seeds}-seed reproduction, vendor-neutral path against the previous one ({baseline}, MKL)")
+    print(f"{'experiment':<14}{'worker s, MKL':>15}{'worker s, now':>15}{'ratio':>7}")
+    for tag in tags:
+        print(f"{tag:<14}{old['work'][tag]:>15.1f}{new['work'][tag]:>15.1f}{new['work'][tag] / old['work'][tag]:>7.2f}")
+    path_ratio = new["wall"] / old["wall"]
+    print(f"wall: {old['wall']:.1f} s on the previous path, {new['wall']:.1f} s now: {path_ratio:.2f}x (target <= "
+          f"{TARGET_PATH_RATIO}x: {'met' if path_ratio <= TARGET_PATH_RATIO else 'missed'}); worker-seconds "
+          f"{sum(new['work'].values()) / sum(old['work'].values()):.2f}x")
 
 
 def where_the_time_goes(quick: bool) -> None:
     """A batch critic fit and an online update, timed in this process as a worker runs them, with few and many
     lanes: a FLOP-bound cost grows with the lanes' arithmetic, a dispatch-bound one stays with the operations."""
+    import numpy as np
     import torch
 
     from acteach.algorithms import fit_critic, lane_groups, update
+    from acteach.matmul import matmul
     from acteach.collection import stack_block
     from acteach.lanes import make_agent
     from acteach.runner import BOOK_SEEDS
@@ -114,10 +153,10 @@ def where_the_time_goes(quick: bool) -> None:
         sizes = [4, *batch.hidden, 1]
         flops = 6 * many * batch.batch_size * sum(a * b for a, b in zip(sizes, sizes[1:])) * batch.critic_steps
         widest = max(zip(sizes, sizes[1:]), key=lambda pair: pair[0] * pair[1])
-        left, right = torch.randn(many, batch.batch_size, widest[0]), torch.randn(many, widest[0], widest[1])
-        product = torch.empty(many, batch.batch_size, widest[1])
-        peak = 20 * 2 * left.numel() * widest[1] / _best_of(lambda: [torch.bmm(left, right, out=product)
-                                                                     for _ in range(20)])
+        left = torch.randn(many, batch.batch_size, widest[0]).numpy()
+        right = torch.randn(many, widest[0], widest[1]).numpy()
+        product = np.empty((many, batch.batch_size, widest[1]), dtype=np.float32)
+        peak = 20 * 2 * left.size * widest[1] / _best_of(lambda: [matmul(left, right, out=product) for _ in range(20)])
         print(f"batch critic fitting, BBSPL-A ({batch.batch_size} rows, {batch.critic_steps} critic steps): "
               f"{few_seconds:.3f} s with 2 lanes, {many_seconds:.3f} s with {many}: {many / 2:.1f}x the lanes, "
               f"{many_seconds / few_seconds:.1f}x the time; {flops / many_seconds / 1e9:.1f} GFLOP/s, "
@@ -189,25 +228,26 @@ def main() -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=len(BOOK_SEEDS), help="N, the seeds of the larger reproduction")
+    parser.add_argument("--baseline", default=BASELINE, help=f"commit of the previous path (default {BASELINE}); "
+                                                            "'none' skips it")
     parser.add_argument("--sb3-steps", type=int, default=20_000, help="environment steps per SB3 seed")
     parser.add_argument("--skip-full", action="store_true", help="skip the full reproductions")
     parser.add_argument("--quick", action="store_true", help="quick specs: a test of this script")
     args = parser.parse_args()
 
-    import torch
-
-    from acteach.specs import SPECS, get_spec
+    from acteach import cpu
+    from acteach.specs import get_spec
 
     cores = os.cpu_count() or 1
-    specs = [spec.quick() if args.quick else spec for spec in SPECS.values()]
-    print(f"machine: {cores} cores, torch {torch.__version__}, CPU capability {torch.backends.cpu.get_cpu_capability()}"
+    path = ", ".join(f"{name} {value}" for name, value in cpu.math_path().items())
+    print(f"machine: {cores} cores, {_cpu_name()}; math path: {path}"
           + (" (quick specs: not speed figures)" if args.quick else ""))
     if not args.skip_full:
-        full_reproductions(specs, args.seeds, cores)
+        full_reproductions(args.seeds, cores, None if args.baseline == "none" else args.baseline, args.quick)
     where_the_time_goes(args.quick)
 
     online = get_spec("OSPL-A", quick=args.quick)
-    wall, results, _ = timed_run([online], range(5), cores)
+    wall, results = timed_run([online], range(5), cores)
     ours = steps_of(results["OSPL-A"]) / wall
     print(f"\nonline actor-critic, OSPL-A, 5 seeds on {cores} cores: {steps_of(results['OSPL-A'])} env steps "
           f"in {wall:.1f} s = {ours:.0f} env steps/s")
@@ -225,6 +265,28 @@ def main() -> None:
     print(f"SB3 {stable_baselines3.__version__} A2C, 5 seeds x {args.sb3_steps} steps, one process per core, "
           f"one env, [32, 32], n_steps 8: {wall:.1f} s = {theirs:.0f} env steps/s")
     print(f"acteach / SB3: {ours / theirs:.1f}x")
+
+
+def timed_run(specs, seeds, workers):
+    """Train in this process's workers on an empty cache; returns (wall seconds, results by tag)."""
+    from acteach.runner import run_many
+
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["ACTEACH_CACHE"], os.environ["ACTEACH_REPLAY"] = cache, "0"
+        start = time.perf_counter()
+        results = run_many(specs, seeds, workers=workers, progress=False)
+        return time.perf_counter() - start, results
+
+
+def steps_of(experiment) -> int:
+    return sum(run.env_steps[-1] for run in experiment.runs if run.env_steps)
+
+
+def _cpu_name() -> str:
+    for line in Path("/proc/cpuinfo").read_text().splitlines() if Path("/proc/cpuinfo").exists() else []:
+        if line.startswith("model name"):
+            return line.partition(":")[2].strip()
+    return "CPU unknown"
 
 
 if __name__ == "__main__":

@@ -2,39 +2,47 @@
 
 Usage::
 
-    .venv/bin/python scripts/check_hashes.py
+    .venv/bin/python scripts/check_hashes.py [--summary FILE]
 
 The subset is :func:`acteach.environment.check_specs` (the quick version of every experiment and variant) with
-the seeds :data:`acteach.environment.CHECK_SEEDS`, trained from scratch (no cache). The script prints this
-machine's CPU and environment, then which runs give the book's bits and which do not. It exits with 0 when every
-run matches, 1 otherwise: a run differs or the book recorded no hash for it.
+the seeds :data:`acteach.environment.CHECK_SEEDS`, trained from scratch (no cache, no replay). The script prints
+this machine's CPU (vendor, model, whether it has AVX-512), the CPU math path its libraries report, and which runs
+give the book's bits and which do not. ``--summary`` appends the same as Markdown to FILE (a GitHub job summary,
+``$GITHUB_STEP_SUMMARY``). It exits with 0 when every run matches, 1 otherwise: a run differs or the book recorded
+no hash for it.
 """
 
 from __future__ import annotations
 
+import argparse
 import platform
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from acteach import environment, runner  # noqa: E402
+from acteach import cpu, environment, runner  # noqa: E402
 
 
 def cpu_model() -> str:
-    """The CPU's vendor and model name as Linux reports them (``/proc/cpuinfo``), or what Python knows."""
+    """The CPU's vendor, model name and AVX-512 support as Linux reports them (``/proc/cpuinfo``)."""
     fields: dict[str, str] = {}
     try:
-        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
+        for line in cpu.CPUINFO.read_text(encoding="utf-8").splitlines():
             name, _, value = line.partition(":")
             fields.setdefault(name.strip(), value.strip())
     except OSError:
         pass
-    return f"{fields.get('vendor_id', '?')}, {fields.get('model name', platform.processor() or '?')}"
+    avx512 = "with AVX-512" if "avx512f" in fields.get("flags", "").split() else "without AVX-512"
+    return f"{fields.get('vendor_id', '?')}, {fields.get('model name', platform.processor() or '?')}, {avx512}"
 
 
 def main() -> int:
-    print(f"CPU: {cpu_model()}")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--summary", type=Path, help="append the verdict as Markdown to this file")
+    args = parser.parse_args()
+    path = ", ".join(f"{name} {value}" for name, value in cpu.math_path().items())
+    print(f"CPU: {cpu_model()}\nmath path as the libraries report it: {path}")
     print(environment.environment_report())
     specs = environment.check_specs()
     print(f"training {len(specs)} quick specs x seeds {environment.CHECK_SEEDS.start}-"
@@ -42,7 +50,15 @@ def main() -> int:
     results = runner.run_many(specs, environment.CHECK_SEEDS, use_cache=False, progress=False)
     comparison = environment.compare(results)
     print(comparison.text())
-    return 0 if len(comparison.matching) == comparison.runs else 1
+    matched = len(comparison.matching) == comparison.runs
+    if args.summary:
+        others = comparison.runs - len(comparison.matching)
+        verdict = ("every run gives the book's bits" if matched else
+                   f"{others} of {comparison.runs} runs do not give the book's bits")
+        with args.summary.open("a", encoding="utf-8") as summary:
+            summary.write(f"### Run hashes on this runner\n\n* CPU: {cpu_model()}\n* math path: {path}\n"
+                          f"* verdict: **{verdict}**\n\n```\n{comparison.text()}\n```\n")
+    return 0 if matched else 1
 
 
 if __name__ == "__main__":

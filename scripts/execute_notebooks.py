@@ -16,8 +16,10 @@ acteach is missing, as on Colab, and is silent where it is installed; and the re
 at run time (``git+file:///path/to/clone@<commit>`` installs from a local clone).
 
 Each notebook runs in a fresh ``python3`` kernel whose working directory is ``notebooks/``, with a time limit of
-1800 s per cell and with progress bars off (``ACTEACH_PROGRESS=0``). Training results come from the cache
-(``$ACTEACH_CACHE`` or ``~/.cache/acteach``); what is not cached is trained, on every core.
+1800 s per cell and with progress bars off (``ACTEACH_PROGRESS=0``). Runs are replayed from the book's stored
+results (``ACTEACH_REPLAY=1``, as under nbval) or come from the cache (``$ACTEACH_CACHE`` or
+``~/.cache/acteach``); what is in neither is trained, on every core. ``ACTEACH_REPLAY=0`` trains what the cache
+lacks.
 
 The written file depends on the notebook's code and on what the code prints, nothing else: no timing metadata,
 no widget state, one stream output per consecutive stream, a fixed notebook metadata block. Executing an
@@ -162,8 +164,15 @@ def stamp(notebook: nbformat.NotebookNode, ref: str | None = None) -> None:
 
 
 def kernel_environment() -> None:
-    """The kernel inherits this process's environment: progress bars off, and the package importable."""
+    """The kernel inherits this process's environment: progress bars off, the package importable, the CPU math
+    path pinned from the start, and the runs replayed from the book's stored results unless ``ACTEACH_REPLAY``
+    says otherwise, as under nbval."""
+    from acteach import cpu
+
     os.environ["ACTEACH_PROGRESS"] = "0"
+    os.environ.setdefault("ACTEACH_REPLAY", "1")
+    for name, value in cpu.worker_environment().items():
+        os.environ.setdefault(name, value)
     paths = [str(REPO), *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]
     os.environ["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(paths))
 

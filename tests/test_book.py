@@ -1,8 +1,8 @@
 """The book builds without a single warning, and every page of it renders in a real browser.
 
 The build runs ``jupyter-book build <repo> -W --keep-going --all`` into ``<repo>/_build/html``, once per test
-session. Unless ``ACTEACH_QUICK`` is already set, the notebooks execute in their quick mode (``ACTEACH_QUICK=1``)
-so that the check stays fast; ``ACTEACH_QUICK=0 pytest tests/test_book.py`` builds the full book.
+session. It executes nothing: the pages show the notebooks' committed outputs, which nbval recomputes and compares
+in the same test command, so the HTML checked here is the book as published.
 
 The browser check serves ``_build/html`` on 127.0.0.1 and opens every page of ``_toc.yml`` in headless Chromium
 (Debian's ``/usr/bin/chromium``; ``apt-get install chromium``). On each page: the console shows no error, no
@@ -112,7 +112,6 @@ def book() -> Build:
     """Build the book once; fail (with the end of the build log) if the build fails or warns."""
     BUILD.mkdir(exist_ok=True)
     env = dict(os.environ)
-    env.setdefault("ACTEACH_QUICK", "1")
     command = [*jupyter_book_command(), "build", str(REPO), "-W", "--keep-going", "--all"]
     completed = subprocess.run(command, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                text=True, check=False)

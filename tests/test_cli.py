@@ -4,7 +4,7 @@ import sys
 import pytest
 
 from acteach.cli import main
-from acteach.runner import load_cached, store
+from acteach.runner import cache_run, load_cached
 from acteach.specs import SPECS, get_spec
 from tests.test_runner import fake_result
 
@@ -44,7 +44,7 @@ def test_bad_option_values_exit_2(capsys):
 def test_run_prints_summaries_from_the_cache(cache, capsys):
     spec = get_spec("BMCSPL-A")  # a 2019 alias
     for seed in (0, 1):
-        store(spec, fake_result(spec, seed, value=199.0 if seed else 20.0))
+        cache_run(spec, fake_result(spec, seed, value=199.0 if seed else 20.0))
     assert main(["run", "BMCSPL-A", "--seeds", "0", "1"]) == 0
     out = capsys.readouterr().out
     assert out.splitlines()[0].startswith("BMCSP-A: 1/2 runs solved")
@@ -54,7 +54,7 @@ def test_plot_writes_an_image(cache, tmp_path, capsys):
     for tag in ("BMCSP-A", "OSPL-A"):
         spec = get_spec(tag)
         for seed in (0, 1):
-            store(spec, fake_result(spec, seed))
+            cache_run(spec, fake_result(spec, seed))
     one, two = tmp_path / "one.png", tmp_path / "two.png"
     assert main(["plot", "BMCSP-A", "--seeds", "0", "1", "-o", str(one)]) == 0
     assert main(["plot", "BMCSP-A", "OSPL-A", "--seeds", "0", "1", "-o", str(two)]) == 0
@@ -74,7 +74,7 @@ def test_report_before_the_runs_exist_names_them_and_exits_2(cache):
 def test_report_prints_the_table_from_the_cache(cache, capsys):
     spec = get_spec("BSHA-A")
     for seed in range(5):
-        store(spec, fake_result(spec, seed, value=199.0 if seed else 9.4))
+        cache_run(spec, fake_result(spec, seed, value=199.0 if seed else 9.4))
     assert main(["report", "BSHA-A", "--seeds", "0", "1", "2", "3", "4"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[1].split()[:4] == ["BSHA-A", "solved", "4/5", "1/5"]

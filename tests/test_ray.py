@@ -16,7 +16,7 @@ import pytest
 from acteach import runner
 from acteach.cli import main
 from acteach.cluster import ClusterError
-from acteach.runner import RAY_ADDRESS_VARIABLE, cache_path, load_cached, run_many, store
+from acteach.runner import RAY_ADDRESS_VARIABLE, cache_path, cache_run, load_cached, run_many
 from acteach.specs import get_spec
 from acteach.sweeps import one_at_a_time
 from tests.test_runner import fake_result
@@ -150,7 +150,7 @@ def test_a_cluster_that_dies_loses_only_the_runs_it_was_training(tmp_path, tmp_p
 
 def test_an_unreachable_cluster_is_a_one_line_error_and_finished_runs_stay_cached(cache):
     pytest.importorskip("ray")
-    store(ONLINE, fake_result(ONLINE, 0))
+    cache_run(ONLINE, fake_result(ONLINE, 0))
     (closed,) = _free_ports(1)
     start = time.monotonic()
     with pytest.raises(ClusterError, match=f"no Ray cluster answers at 127.0.0.1:{closed} .*ray start --head"):

@@ -5,7 +5,7 @@ from acteach.original import load_2019_all
 from acteach.report import (QUANTITIES, MissingRunsError, cached_report, cached_results, compare, group_successes,
                             report_text, seed_ranges)
 from acteach.results import ExperimentResults
-from acteach.runner import store
+from acteach.runner import cache_run
 from acteach.specs import SPECS, VARIANTS
 from acteach.stats import fisher_exact, holm, mann_whitney
 from tests.test_results import run_with
@@ -87,7 +87,7 @@ def test_cached_results_train_nothing_and_name_what_is_missing(cache, monkeypatc
     monkeypatch.setattr(runner, "_train_all", lambda *args: pytest.fail("the report must not train"))
     spec = SPECS["BSHA-A"]
     for seed in (0, 1, 3):
-        store(spec, run_with(SOLVED, seed=seed))
+        cache_run(spec, run_with(SOLVED, seed=seed))
     with pytest.raises(MissingRunsError) as error:
         cached_results([spec, SPECS["OSHA-A"]], [0, 1, 2, 3, 4])
     assert str(error.value) == ("7 runs are not in the cache (BSHA-A seeds 2 4; OSHA-A seeds 0-4); train them with: "
@@ -104,7 +104,7 @@ def test_cached_results_train_nothing_and_name_what_is_missing(cache, monkeypatc
 def test_cached_report_against_the_2019_runs(cache):
     spec = SPECS["OSHA-A"]
     for seed in range(5):
-        store(spec, run_with(SOLVED if seed % 2 else COLLAPSED, seed=seed))
+        cache_run(spec, run_with(SOLVED if seed % 2 else COLLAPSED, seed=seed))
     text = cached_report([spec], range(5))
     assert text == report_text([cached_results([spec], range(5))["OSHA-A"]], load_2019_all())
     assert text.splitlines()[1].split()[:4] == ["OSHA-A", "solved", "2/5", "2/5"]

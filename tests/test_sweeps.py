@@ -9,7 +9,7 @@ import pytest
 from acteach import runner
 from acteach.algorithms import train
 from acteach.cli import main
-from acteach.runner import cache_path, load_cached, store
+from acteach.runner import cache_path, cache_run, load_cached
 from acteach.specs import CORRECTED, SPECS, get_spec
 from acteach.studies import (DETAILS_CI, QUIRK_FIELDS, SENSITIVITY, SENSITIVITY_CI, affects, details, sensitivity,
                              study, switched)
@@ -88,7 +88,7 @@ def test_values_are_short_in_tags(value, text):
 
 
 def test_a_sweep_runs_through_the_same_cache_and_says_how_many_runs_and_how_long(cache):
-    store(TINY, fake_result(TINY, 0))  # the base point is the base experiment: its cached run is used
+    cache_run(TINY, fake_result(TINY, 0))  # the base point is the base experiment: its cached run is used
     sweep = one_at_a_time(TINY, {"actor_lr": [TINY.actor_lr, 1e-3]}, seeds=[0, 1])
     lines = []
     results = sweep.run(workers=2, echo=lines.append)

@@ -1,11 +1,15 @@
-# Test everything, publish the book that was tested, and check the run hashes on other runners' CPUs.
+# Test everything, publish the book that was tested, check the run hashes on other runners' CPUs, and once a week
+# regenerate everything from scratch.
 #
-# test:    the README's test command (notebooks under nbval, unit tests, the Colab-like fresh runtime, the book
-#          build and the browser check); its results cache becomes an artifact.
-# deploy:  (pushes to main) builds the book from that cache, so nothing is retrained and the published numbers are
-#          the ones the test job verified; fails if the build had to train a run.
-# hashes:  on two runner images, whatever CPU each gets (Intel or AMD): prints the CPU and compares the hashes of a
-#          cheap subset of runs with acteach/data/book_hashes.json (scripts/check_hashes.py).
+# test:       the README's test command (notebooks under nbval replaying the stored results, a sample of those
+#             results retrained bit for bit, unit tests, the Colab-like fresh runtime, the book build and the
+#             browser check); the HTML it built and checked becomes the Pages artifact.
+# deploy:     (pushes to main) publishes that artifact as it is: the published book is the tested book.
+# hashes:     on two runner images, whatever CPU each gets (Intel or AMD): trains a cheap subset of runs and writes
+#             the CPU, the math path its libraries report and the verdict into the job summary
+#             (scripts/check_hashes.py). A runner whose bits differ is reported there and as a warning; it does
+#             not fail the push.
+# reproduce:  (weekly, or by hand) the README's main job: every run retrained and compared with the stored one.
 name: book
 
 on:
@@ -13,6 +17,8 @@ on:
     branches: [main]
   pull_request:
   workflow_dispatch:
+  schedule:
+    - cron: "17 3 * * 1"  # Mondays, 03:17 UTC
 
 permissions:
   contents: read
@@ -27,6 +33,7 @@ concurrency:
 
 jobs:
   test:
+    if: github.event_name != 'schedule'
     runs-on: ubuntu-24.04
     timeout-minutes: 90
     steps:
@@ -41,10 +48,6 @@ jobs:
           cache-dependency-path: |
             pyproject.toml
             constraints.txt
-      - name: An empty results cache for the test session, kept after it
-        run: |
-          mkdir -p "$RUNNER_TEMP/acteach-cache"
-          echo "ACTEACH_TEST_CACHE=$RUNNER_TEMP/acteach-cache" >> "$GITHUB_ENV"
       # The runner image ships Chromium as /usr/bin/chromium, which the browser test uses.
       - name: Test the package, the notebooks and the book
         run: bash scripts/test.sh
@@ -58,14 +61,11 @@ jobs:
             _build/screenshots
           if-no-files-found: ignore
           retention-days: 14
-      - name: Hand the verified runs to the deploy job
+      - name: Hand the tested book to the deploy job
         if: github.event_name == 'push' && github.ref == 'refs/heads/main'
-        uses: actions/upload-artifact@v7
+        uses: actions/upload-pages-artifact@v5
         with:
-          name: results-cache
-          path: ${{ env.ACTEACH_TEST_CACHE }}
-          if-no-files-found: error
-          retention-days: 3
+          path: _build/html
 
   deploy:
     needs: test
@@ -83,43 +83,6 @@ jobs:
       name: github-pages
       url: ${{ steps.deployment.outputs.page_url }}
     steps:
-      - name: Where the tested runs go
-        run: echo "ACTEACH_CACHE=$RUNNER_TEMP/acteach-cache" >> "$GITHUB_ENV"
-      - uses: actions/checkout@v7
-      - uses: actions/setup-python@v7
-        with:
-          python-version: "3.11"
-          cache: pip
-          cache-dependency-path: |
-            pyproject.toml
-            constraints.txt
-      - uses: actions/download-artifact@v8
-        with:
-          name: results-cache
-          path: ${{ env.ACTEACH_CACHE }}
-      - name: Install the pinned environment
-        run: bash scripts/setup.sh book
-      - name: Build the book from the tested runs (full mode, nothing retrained)
-        run: |
-          before=$(find "$ACTEACH_CACHE" -name '*.json' | wc -l)
-          mkdir -p _build
-          ACTEACH_QUICK=0 ACTEACH_PROGRESS=0 .venv/bin/jupyter-book build . -W --keep-going 2>&1 \
-            | tee _build/book-build.log
-          after=$(find "$ACTEACH_CACHE" -name '*.json' | wc -l)
-          if [ "$before" != "$after" ]; then
-            echo "::error::the book build trained $((after - before)) runs that the test job had not verified"
-            exit 1
-          fi
-      - name: Upload the build log
-        if: failure()
-        uses: actions/upload-artifact@v7
-        with:
-          name: deploy-build-log
-          path: _build/book-build.log
-          if-no-files-found: ignore
-      - uses: actions/upload-pages-artifact@v5
-        with:
-          path: _build/html
       - id: deployment
         uses: actions/deploy-pages@v5
 
@@ -145,4 +108,25 @@ jobs:
       - name: Install the pinned package (no book tools)
         run: bash scripts/setup.sh ""
       - name: Train the check set and compare its hashes with the book's
-        run: .venv/bin/python scripts/check_hashes.py
+        run: |
+          if ! .venv/bin/python scripts/check_hashes.py --summary "$GITHUB_STEP_SUMMARY"; then
+            echo "::warning::this runner's CPU does not give the book's bits: see the job summary"
+          fi
+
+  reproduce:
+    if: github.event_name == 'schedule' || github.event_name == 'workflow_dispatch'
+    runs-on: ubuntu-24.04
+    timeout-minutes: 360
+    steps:
+      - uses: actions/checkout@v7
+      - uses: actions/setup-python@v7
+        with:
+          python-version: "3.11"
+          cache: pip
+          cache-dependency-path: |
+            pyproject.toml
+            constraints.txt
+      - name: The CPU of this runner
+        run: lscpu
+      - name: Retrain every run the book shows and compare it with the stored one
+        run: bash scripts/reproduce.sh

@@ -1,0 +1,147 @@
+"""Record the book's results: every run the notebooks make, as data in acteach/data (see acteach.store).
+
+Usage (in the pinned environment: .venv from scripts/setup.sh)::
+
+    ACTEACH_CACHE=/tmp/book-cache .venv/bin/python scripts/record_results.py
+    .venv/bin/python scripts/record_results.py --no-execute     # record what the cache holds already
+    .venv/bin/python scripts/record_results.py --check          # compare the cache with the stored results
+
+Recording first trains the check set of ``scripts/check_hashes.py`` (the quick version of every experiment, a few
+seeds), then executes every notebook in memory, in class mode (``ACTEACH_QUICK=1``) and in full, with replay off,
+so that the results cache holds every run any notebook makes, sweeps included; the notebook files are not
+written. Last, every run in the cache that the current training code computed is stored: its spec's runs in
+``acteach/data/results/<key>.json.gz``, and its hash, the file's checksum, the environment and the training code
+in ``acteach/data/book_hashes.json``. Both are replaced, so runs of an earlier training code do not linger.
+Afterwards ``scripts/execute_notebooks.py`` writes the notebooks' outputs, replaying the stored runs.
+
+``--check`` (the main job's last step) compares instead: every stored run is taken from the cache, or trained
+where the cache lacks it (replay off), and must have its stored result hash. It exits 1 when one differs, and
+writes nothing but the cache.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+from pathlib import Path
+
+import nbformat
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "scripts"))
+
+import execute_notebooks  # noqa: E402  (the executor of the notebooks, beside this script)
+
+from acteach import cpu, environment, runner, store  # noqa: E402
+from acteach.record import RunResult  # noqa: E402
+from acteach.specs import ExperimentSpec  # noqa: E402
+
+LOCK = REPO / "constraints.txt"
+BOOK_PYTHON = "3.11"
+
+
+def pinned_problems() -> list[str]:
+    """Why this process is not the environment of the lock on the pinned path (empty when it is)."""
+    pins = dict(re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)$", LOCK.read_text(encoding="utf-8"), re.M))
+    here = environment.current_environment()
+    problems = [f"{name} {here[name]}, the lock pins {pins[name]}"  # torch's "+cu132" names its build, not a release
+                for name in ("torch", "numpy", "gymnasium") if here[name].split("+")[0] != pins[name]]
+    if here["python"] != BOOK_PYTHON:
+        problems.append(f"Python {here['python']}, the book uses {BOOK_PYTHON}")
+    if not cpu.has_pinned_path():
+        problems.append("a CPU without the pinned math path (Linux x86-64 with AVX2 and FMA)")
+    elif not cpu.is_pinned():
+        problems.append(f"the CPU math path is {cpu.math_path()}, not the pinned {cpu.PINNED_PATH}")
+    return problems
+
+
+MODES = {"quick": "1", "full": "0"}
+"""The notebooks' two modes, as values of ``ACTEACH_QUICK``."""
+
+
+def execute_all_notebooks(modes: list[str]) -> None:
+    os.environ[store.REPLAY_VARIABLE] = "0"
+    for mode in modes:
+        os.environ["ACTEACH_QUICK"] = MODES[mode]
+        for path in sorted(execute_notebooks.NOTEBOOKS.glob("*.ipynb")):
+            print(f"executing {path.name} ({mode}), outputs discarded", flush=True)
+            execute_notebooks.run(nbformat.read(path, as_version=4))
+
+
+def cached_runs(directory: Path) -> dict[str, tuple[ExperimentSpec, list[RunResult]]]:
+    """Every run of the current training code in the cache, by spec key: (spec, runs in seed order)."""
+    version = runner.code_version()
+    found: dict[str, tuple[ExperimentSpec, list[RunResult]]] = {}
+    for path in sorted(directory.glob(f"*/*-{version}.json")):
+        stored = json.loads(path.read_text(encoding="utf-8"))
+        spec = ExperimentSpec.from_dict(stored["spec"])
+        run = runner.load_cached(spec, stored["seed"], directory)
+        if run is None:  # corrupted: load_cached has said so and removed it
+            continue
+        found.setdefault(spec.key(), (spec, []))[1].append(run)
+    for _, runs in found.values():
+        runs.sort(key=lambda run: run.seed)
+    return found
+
+
+def check() -> int:
+    """Retrain (or take from the cache) every stored run and compare it with the stored one; print the verdict."""
+    os.environ[store.REPLAY_VARIABLE] = "0"
+    record = store.index()
+    by_seeds: dict[tuple[int, ...], list[ExperimentSpec]] = {}
+    for stored in store.stored_files().values():
+        by_seeds.setdefault(tuple(sorted(stored.runs)), []).append(stored.spec)
+    differing, equal = [], 0
+    for seeds, specs in by_seeds.items():
+        for spec in specs:  # one spec per call: a quick version shares its experiment's tag
+            for run in runner.run(spec, seeds).runs:
+                if run.result_hash() == record["runs"][spec.key()]["hashes"][str(run.seed)]:
+                    equal += 1
+                else:
+                    differing.append(f"{spec.tag} seed {run.seed}")
+    print(f"stored results: {equal} runs recomputed bit for bit, {len(differing)} differ (training code "
+          f"{runner.code_version()}, stored {record['code_version']})")
+    if differing:
+        print("  differ: " + ", ".join(differing[:20]) + (" ..." if len(differing) > 20 else ""))
+    return 0 if not differing else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--no-execute", action="store_true",
+                        help="do not execute the notebooks; record the check set and what the cache holds")
+    parser.add_argument("--modes", default="quick,full", type=lambda text: text.split(","),
+                        help="the modes to execute the notebooks in (default: quick,full)")
+    parser.add_argument("--check", action="store_true",
+                        help="compare the cache with the stored results instead of recording (the main job)")
+    args = parser.parse_args(argv)
+    if args.check:
+        return check()
+    unknown = set(args.modes) - set(MODES)
+    if unknown:
+        parser.error(f"unknown mode {', '.join(sorted(unknown))}; the modes are {', '.join(MODES)}")
+    problems = pinned_problems()
+    if problems:
+        print("record_results: not the pinned environment (" + "; ".join(problems) + "); "
+              "record from the .venv of scripts/setup.sh", file=sys.stderr)
+        return 1
+    execute_notebooks.kernel_environment()
+    os.environ[store.REPLAY_VARIABLE] = "0"
+    runner.run_many(environment.check_specs(), environment.CHECK_SEEDS)
+    if not args.no_execute:
+        execute_all_notebooks(args.modes)
+    cached = cached_runs(runner.cache_dir())
+    header = {"environment": environment.current_environment(), "code_version": runner.code_version()}
+    record = store.write(store.data_dir(), dict(cached.values()), header)
+    size = sum(path.stat().st_size for path in (store.data_dir() / store.RESULTS_FOLDER).glob("*.json.gz"))
+    print(f"acteach/data: {sum(len(entry['hashes']) for entry in record['runs'].values())} runs of "
+          f"{len(record['runs'])} specs ({size / 2**20:.1f} MiB), training code {record['code_version']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
