@@ -38,20 +38,31 @@ _TRAINING_MODULES = ("algorithms", "cpu")
 
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
-    """Hash of the code that determines a run's numbers, and of the versions of the libraries it uses.
+    """Hash of the code that determines a run's numbers (:func:`training_code`) and of the versions of the libraries
+    it uses: what a cached run is filed under."""
+    import gymnasium
+    import numpy
+    import torch
+
+    return _code_digest(f"{torch.__version__} {numpy.__version__} {gymnasium.__version__}")
+
+
+@functools.lru_cache(maxsize=1)
+def training_code() -> str:
+    """Hash of the code that determines a run's numbers, and of the pinned math path.
 
     The code is every module of :data:`_TRAINING_MODULES` and every acteach module they import, directly or not,
     found by reading their import statements; of each, what it computes (:func:`computed_code`), not what its
     docstrings and comments say.
     """
-    import gymnasium
-    import numpy
-    import torch
+    return _code_digest("")
 
+
+def _code_digest(versions: str) -> str:
     digest = hashlib.sha256()
     for name in sorted(training_modules()):
         digest.update(computed_code((Path(__file__).parent / f"{name}.py").read_bytes()).encode())
-    digest.update(f"{torch.__version__} {numpy.__version__} {gymnasium.__version__}".encode())
+    digest.update(versions.encode())
     digest.update(json.dumps(cpu.PINNED_ENVIRONMENT, sort_keys=True).encode())
     return digest.hexdigest()[:12]
 
@@ -171,7 +182,7 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
         for seed in seeds:
             cached = load_cached(spec, seed) if use_cache else None
             if cached is None and replay:
-                cached = store.stored_run(spec, seed, code_version())
+                cached = store.stored_run(spec, seed, training_code())
             if cached is None:
                 todo.append((spec, seed))
             else:

@@ -9,7 +9,7 @@ Three uses. The test command *replays* the notebooks from them (``ACTEACH_REPLAY
 run instead of training it) and retrains at least one seed of every stored spec to prove that the code still
 computes them bit for bit; the main job retrains everything and compares every run with its stored twin
 (``scripts/record_results.py --check``); and a reader can replay a full notebook in seconds anywhere. A stored
-run is replayed only while the index's training code is this code (:func:`acteach.runner.code_version`).
+run is replayed only while the index's training code is this code (:func:`acteach.runner.training_code`).
 ``scripts/record_results.py`` writes all of it.
 """
 
@@ -67,12 +67,13 @@ def index() -> dict:
     return record
 
 
-def stored_run(spec: ExperimentSpec, seed: int, code_version: str) -> RunResult | None:
+def stored_run(spec: ExperimentSpec, seed: int, training_code: str) -> RunResult | None:
     """The stored run of ``spec`` and ``seed``, marked as replayed, or None when none is stored or the stored runs
-    come from other training code than ``code_version``."""
+    come from other training code than ``training_code`` (:func:`acteach.runner.training_code`: the library versions
+    of the process that replays do not matter, the stored runs being the pinned environment's)."""
     record = index()
     entry = record["runs"].get(spec.key())
-    if entry is None or str(seed) not in entry["hashes"] or record["code_version"] != code_version:
+    if entry is None or str(seed) not in entry["hashes"] or record.get("training_code") != training_code:
         return None
     run = load_file(entry["file"], entry["sha256"]).runs[seed]
     run.replayed = True

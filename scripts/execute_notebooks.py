@@ -177,10 +177,11 @@ def kernel_environment() -> None:
     os.environ["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(paths))
 
 
-def run(notebook: nbformat.NotebookNode) -> None:
-    """Execute a notebook in memory, as the book build and nbval do (working directory ``notebooks/``)."""
+def run(notebook: nbformat.NotebookNode, allow_errors: bool = False) -> None:
+    """Execute a notebook in memory, as nbval does (working directory ``notebooks/``); with ``allow_errors``, a cell
+    that raises does not stop the cells after it."""
     client = NotebookClient(notebook, timeout=CELL_TIMEOUT, kernel_name=KERNEL, record_timing=False,
-                            allow_errors=False, resources={"metadata": {"path": str(NOTEBOOKS)}})
+                            allow_errors=allow_errors, resources={"metadata": {"path": str(NOTEBOOKS)}})
     client.execute()
 
 

@@ -63,13 +63,22 @@ MODES = {"quick": "1", "full": "0"}
 """The notebooks' two modes, as values of ``ACTEACH_QUICK``."""
 
 
-def execute_all_notebooks(modes: list[str]) -> None:
+def execute_all_notebooks(modes: list[str]) -> list[str]:
+    """Execute every notebook in each mode, training what it needs; returns the cells that raised. A cell that
+    checks the chapter's words against the numbers may fail once the numbers change: the runs after it are still
+    trained, and the failure is reported for the text to be rechecked."""
     os.environ[store.REPLAY_VARIABLE] = "0"
+    failures = []
     for mode in modes:
         os.environ["ACTEACH_QUICK"] = MODES[mode]
         for path in sorted(execute_notebooks.NOTEBOOKS.glob("*.ipynb")):
             print(f"executing {path.name} ({mode}), outputs discarded", flush=True)
-            execute_notebooks.run(nbformat.read(path, as_version=4))
+            notebook = nbformat.read(path, as_version=4)
+            execute_notebooks.run(notebook, allow_errors=True)
+            failures += [f"{path.name} ({mode}), cell {cell.get('id')}: {output.ename}: {output.evalue}"[:300]
+                         for cell in notebook.cells for output in cell.get("outputs", [])
+                         if output.output_type == "error"]
+    return failures
 
 
 def cached_runs(directory: Path) -> dict[str, tuple[ExperimentSpec, list[RunResult]]]:
@@ -132,14 +141,17 @@ def main(argv: list[str] | None = None) -> int:
     execute_notebooks.kernel_environment()
     os.environ[store.REPLAY_VARIABLE] = "0"
     runner.run_many(environment.check_specs(), environment.CHECK_SEEDS)
-    if not args.no_execute:
-        execute_all_notebooks(args.modes)
+    failures = [] if args.no_execute else execute_all_notebooks(args.modes)
     cached = cached_runs(runner.cache_dir())
-    header = {"environment": environment.current_environment(), "code_version": runner.code_version()}
+    header = {"environment": environment.current_environment(), "code_version": runner.code_version(),
+              "training_code": runner.training_code()}
     record = store.write(store.data_dir(), dict(cached.values()), header)
     size = sum(path.stat().st_size for path in (store.data_dir() / store.RESULTS_FOLDER).glob("*.json.gz"))
     print(f"acteach/data: {sum(len(entry['hashes']) for entry in record['runs'].values())} runs of "
           f"{len(record['runs'])} specs ({size / 2**20:.1f} MiB), training code {record['code_version']}")
+    if failures:
+        print(f"{len(failures)} cells raised (recheck what they check, then execute_notebooks.py):", *failures,
+              sep="\n  ")
     return 0
 
 

@@ -43,7 +43,7 @@ CELL_TIMEOUT = 1200
 CLOSED_PORT_SOURCE = "git+http://127.0.0.1:9/acteach.git"  # port 9 (discard): nothing listens there
 
 HIDDEN_VARIABLES = ("ACTEACH_", "PYTHON", "VIRTUAL_ENV", "JUPYTER", "IPYTHON", "MPL", "PYENV", "MKL_", "ATEN_",
-                    "OMP_", "PIP_REQUIRE_VIRTUALENV")
+                    "OMP_", "OPENBLAS_", "NPY_", "PIP_REQUIRE_VIRTUALENV")
 """What this test session sets that a fresh runtime would not have (the results cache, the CPU pinning, ...)."""
 
 

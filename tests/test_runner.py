@@ -164,3 +164,18 @@ def test_finished_tasks_are_reported_with_their_seeds_and_seconds(cache):
     assert all(spec == QUICK and seconds > 0 for spec, _, seconds in reported)
     run_many([QUICK], seeds=[0, 1, 2, 3], on_task=lambda *task: reported.append(task))  # all cached: no task
     assert len(reported) == 2
+
+
+def test_the_code_version_reads_what_the_code_computes_not_what_it_says():
+    source = b'"""A module."""\nX = 1  # a comment\n\ndef f(a):\n    """Doc."""\n    return a + X\n'
+    reworded = b'"""Another docstring."""\n\nX = 1\n\n\ndef f(a):\n    """Other words."""  \n    return a + X\n'
+    changed = b'"""A module."""\nX = 2\n\ndef f(a):\n    """Doc."""\n    return a + X\n'
+    assert runner.computed_code(source) == runner.computed_code(reworded)
+    assert runner.computed_code(source) != runner.computed_code(changed)
+    only_a_docstring = runner.computed_code(b'def f():\n    """Nothing else."""\n')
+    assert "Pass" in only_a_docstring
+
+
+def test_the_training_modules_are_the_engine_and_what_it_imports():
+    assert runner.training_modules() == {"algorithms", "collection", "cpu", "envs", "lanes", "matmul", "networks",
+                                         "record", "returns", "specs"}
