@@ -85,7 +85,9 @@ def training_modules() -> set[str]:
 
 def computed_code(source: bytes) -> str:
     """A module's syntax tree without its docstrings (any statement that is only a string) and, as in every
-    syntax tree, without comments or layout: editing what the code says leaves this unchanged."""
+    syntax tree, without comments or layout: editing what the code says leaves this unchanged. Written out field
+    by field, leaving out empty fields, so that Python 3.11 to 3.13 write the same code alike (their ``ast.dump``
+    differ, and 3.12 added fields that are empty in this code)."""
     tree = ast.parse(source)
     for node in ast.walk(tree):
         for field in ("body", "orelse", "finalbody"):
@@ -95,7 +97,17 @@ def computed_code(source: bytes) -> str:
                     isinstance(statement, ast.Expr) and isinstance(statement.value, ast.Constant)
                     and isinstance(statement.value.value, str))]
                 setattr(node, field, kept or ([ast.Pass()] if statements else []))
-    return ast.dump(tree)
+    return _written_out(tree)
+
+
+def _written_out(node: object) -> str:
+    if isinstance(node, ast.AST):
+        fields = [f"{name}={_written_out(value)}" for name, value in ast.iter_fields(node)
+                  if value is not None and value != []]
+        return f"{type(node).__name__}({', '.join(fields)})"
+    if isinstance(node, list):
+        return f"[{', '.join(map(_written_out, node))}]"
+    return repr(node)
 
 
 def cache_dir() -> Path:

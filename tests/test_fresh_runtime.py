@@ -8,12 +8,17 @@ empty working directory (Colab's ``/content``) with an empty results cache and n
 path. The notebooks' first cell installs acteach the way it does on Colab, ``pip install <source>``, with the
 source overridden by ``ACTEACH_INSTALL_SOURCE``: ``git+file://<copy>@<commit>``, a git commit of this working
 tree (on a clean clone, HEAD), so pip builds a regular, non-editable install with the package data and pulls the
-newest versions that the dependency ranges allow. Then every notebook runs in order with ``ACTEACH_QUICK=1``.
+newest versions that the dependency ranges allow. Then every notebook runs in order with ``ACTEACH_QUICK=1``,
+replaying its runs from the book's stored results, which the package carries (``ACTEACH_REPLAY=1``; they are
+the pinned environment's, and replay needs only the same training code): what this proves is that the notebooks'
+install, analysis and plots work on those versions. That training works on them too is shown apart, by training
+the quick versions of a batch and an online experiment there; whether their bits are the book's is printed for
+the log, not required.
 
 Before that, the install cell runs once with a source on a closed local port: without a network it must say so in
 one line. Everything lives in one temporary directory, removed at the end (the environment alone is 4 GB:
 PyPI's torch brings CUDA's libraries). The time is mostly pip's downloads, which pip's cache shortens where its
-index lets it cache, and the six notebooks' quick runs on two cores.
+index lets it cache.
 """
 
 from __future__ import annotations
@@ -56,7 +61,8 @@ class Runtime:
 
     def kernel_environment(self, source: str) -> dict[str, str]:
         env = {name: value for name, value in os.environ.items() if not name.startswith(HIDDEN_VARIABLES)}
-        env.update(ACTEACH_QUICK="1", ACTEACH_CACHE=str(self.root / "cache"), ACTEACH_INSTALL_SOURCE=source,
+        env.update(ACTEACH_QUICK="1", ACTEACH_REPLAY="1", ACTEACH_CACHE=str(self.root / "cache"),
+                   ACTEACH_INSTALL_SOURCE=source,
                    PATH=f"{self.python.parent}{os.pathsep}{env.get('PATH', '')}",
                    JUPYTER_DATA_DIR=str(self.root / "jupyter"), IPYTHONDIR=str(self.root / "ipython"),
                    MPLCONFIGDIR=str(self.root / "matplotlib"))
@@ -178,10 +184,11 @@ def test_every_notebook_runs_start_to_end_after_installing_itself(runtime):
     runtime.timings["of which the install cell"] = (ended - started).total_seconds()
     assert text_of(first, "acteach-install") == f"Installing acteach from {runtime.source} ...\n"
     assert all(text_of(notebook, "acteach-install") == "" for notebook in later), "installed, yet not silent"
+    replayed = [name for name, notebook in executed.items() for cell in notebook.cells
+                if "compare_with_book(" in cell.source and "replayed from the book's stored results"
+                in "".join(output.get("text", "") for output in cell.get("outputs", []))]
+    assert replayed, "no notebook replayed the stored results: the training code reads differently on this Python"
     for name, notebook in executed.items():
-        for cell in notebook.cells:
-            if cell.get("id") == "compare-with-book":  # what the book's hashes say of these runs, for the log
-                print(f"\n{name}: " + "".join(output.get("text", "") for output in cell.outputs), end="")
         report = text_of(notebook, "acteach-environment")
         assert report.startswith("This is not the pinned environment"), f"{name}: {report}"
         assert re.search(rf"^  Python +{re.escape(FRESH_VERSION)} ", report, re.M), f"{name}: {report}"
@@ -191,3 +198,21 @@ def test_every_notebook_runs_start_to_end_after_installing_itself(runtime):
              "print(acteach.__file__); print(files('acteach').joinpath('data', e.HASHES_FILE).is_file())")
     where, data = run([str(runtime.python), "-c", check], cwd=runtime.root / "content").stdout.split()
     assert Path(where).is_relative_to(runtime.root / "venv") and data == "True"
+
+
+TRAINING_CHECK = """
+from acteach import environment, run
+from acteach.specs import get_spec
+results = [run(get_spec(tag, quick=True), [0, 1], progress=False) for tag in ("BMCSP-A", "OSPL-A")]
+print(environment.compare(results).text())
+"""
+
+
+def test_training_runs_on_the_newest_versions(runtime):
+    """(After the notebooks, which installed acteach.) The quick versions of a batch and an online experiment train
+    in the fresh runtime's workers; their comparison with the book's hashes goes to the log."""
+    env = runtime.kernel_environment(runtime.source)
+    env["ACTEACH_REPLAY"] = "0"
+    done = run([str(runtime.python), "-c", TRAINING_CHECK], cwd=runtime.root / "content", env=env)
+    assert "4 runs of 2 experiments" in done.stdout or "of 4 runs" in done.stdout, done.stdout
+    print("\nfresh runtime, training: " + done.stdout, end="")
