@@ -93,6 +93,30 @@ def stored_files() -> dict[str, StoredRuns]:
     return {key: load_file(entry["file"], entry["sha256"]) for key, entry in index()["runs"].items()}
 
 
+def retraining_sample(check_keys: set[str], check_seeds: Iterable[int]) -> list[tuple[int, list[ExperimentSpec]]]:
+    """The stored runs that prove the store is this code's: the first stored seed of every spec, and every seed of
+    ``check_seeds`` of the specs in ``check_keys``; as (seed, specs) groups that train together, with distinct tags
+    in each (a quick version has its experiment's tag)."""
+    groups: list[tuple[int, list[ExperimentSpec]]] = []
+    for key, stored in stored_files().items():
+        seeds = sorted(stored.runs)
+        for seed in sorted(set(check_seeds) & set(seeds)) if key in check_keys else seeds[:1]:
+            group = next((specs for group_seed, specs in groups if group_seed == seed
+                          and stored.spec.tag not in {spec.tag for spec in specs}), None)
+            if group is None:
+                groups.append((seed, group := []))
+            group.append(stored.spec)
+    return groups
+
+
+def restamp(code_version: str, training_code: str) -> None:
+    """Name ``code_version`` and ``training_code`` in the index as the code of the stored runs (once retraining has
+    shown that this code computes them)."""
+    record = dict(index(), code_version=code_version, training_code=training_code)
+    (data_dir() / INDEX_FILE).write_text(json.dumps(record, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    index.cache_clear()
+
+
 @functools.cache
 def load_file(name: str, sha256: str) -> StoredRuns:
     """The spec and runs of one stored file, after checking the file against its checksum in the index."""

@@ -14,6 +14,10 @@ written. Last, every run in the cache that the current training code computed is
 in ``acteach/data/book_hashes.json``. Both are replaced, so runs of an earlier training code do not linger.
 Afterwards ``scripts/execute_notebooks.py`` writes the notebooks' outputs, replaying the stored runs.
 
+``--restamp`` is for a change to the training code that should not change a number (a refactoring): it retrains
+what the test command retrains (the first stored seed of every spec and the check set), and only if every run is
+the stored one bit for bit does it name the new code in the index, so that the stored runs replay again.
+
 ``--check`` (the main job's last step) compares instead: every stored run is taken from the cache, or trained
 where the cache lacks it (replay off), and must have its stored result hash. It exits 1 when one differs, and
 writes nothing but the cache.
@@ -119,6 +123,28 @@ def check() -> int:
     return 0 if not differing else 1
 
 
+def restamp() -> int:
+    """Retrain the test command's sample; if every run is the stored one, stamp the index with this code."""
+    os.environ[store.REPLAY_VARIABLE] = "0"
+    record = store.index()
+    check = {spec.key() for spec in environment.check_specs()}
+    differing, retrained = [], 0
+    for seed, specs in store.retraining_sample(check, environment.CHECK_SEEDS):
+        results = runner.run_many(specs, [seed], use_cache=False)
+        for spec in specs:
+            retrained += 1
+            if results[spec.tag].runs[0].result_hash() != record["runs"][spec.key()]["hashes"][str(seed)]:
+                differing.append(f"{spec.tag} seed {seed}")
+    if differing:
+        print(f"{len(differing)} of {retrained} retrained runs differ ({', '.join(differing[:10])}): this code "
+              "computes other numbers; record the results again instead", file=sys.stderr)
+        return 1
+    store.restamp(runner.code_version(), runner.training_code())
+    print(f"{retrained} runs retrained bit for bit; the stored results are now stamped with training code "
+          f"{runner.code_version()} (was {record['code_version']})")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--no-execute", action="store_true",
@@ -126,10 +152,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--modes", default="quick,full", type=lambda text: text.split(","),
                         help="the modes to execute the notebooks in (default: quick,full)")
     parser.add_argument("--check", action="store_true",
-                        help="compare the cache with the stored results instead of recording (the main job)")
+                        help="retrain every stored run (or take it from the cache) and compare (the main job)")
+    parser.add_argument("--restamp", action="store_true",
+                        help="after a change that keeps every number: retrain a sample and stamp the new code")
     args = parser.parse_args(argv)
     if args.check:
         return check()
+    if args.restamp:
+        return restamp()
     unknown = set(args.modes) - set(MODES)
     if unknown:
         parser.error(f"unknown mode {', '.join(sorted(unknown))}; the modes are {', '.join(MODES)}")

@@ -89,7 +89,7 @@ def test_compare_rejects_what_holds_no_runs():
 def test_a_quick_run_here_gives_the_shipped_hash(cache, capsys):
     """End to end: one run of the check set, trained here, matches the hash the book recorded for it."""
     spec = get_spec("BMCSP-A", quick=True)
-    assert spec.key() in environment.book_record()["runs"], "the check set is not recorded: run scripts/record_results.py"
+    assert spec.key() in environment.book_record()["runs"], "the check set is not stored: scripts/record_results.py"
     results = run(spec, [0], workers=1, progress=False)
     assert isinstance(results, ExperimentResults)
     environment.compare_with_book(results)

@@ -16,7 +16,6 @@ import os
 import pytest
 
 from acteach import environment, runner, store
-from acteach.specs import ExperimentSpec
 
 INDEX = store.index()
 
@@ -24,7 +23,7 @@ INDEX = store.index()
 def test_the_stored_results_are_stamped_with_this_training_code():
     assert INDEX["code_version"] == runner.code_version(), (
         "the training code changed since the results were stored, so the notebooks would train instead of "
-        "replaying: record them again (scripts/record_results.py)")
+        "replaying: scripts/record_results.py --restamp if the numbers stay the same, else record them again")
 
 
 def test_every_stored_file_is_whole_and_holds_the_indexed_runs():
@@ -41,27 +40,12 @@ def test_the_check_set_is_stored():
         assert set(map(str, environment.CHECK_SEEDS)) <= set(stored), f"{spec.tag}: check seeds not stored"
 
 
-def retrained_sample() -> list[tuple[int, list[ExperimentSpec]]]:
-    """The runs retrained, as (seed, specs) groups that train together, with distinct tags in each (a quick
-    version has its experiment's tag): each spec's first stored seed, and every seed of the check set."""
-    check = {spec.key() for spec in environment.check_specs()}
-    groups: list[tuple[int, list[ExperimentSpec]]] = []
-    for key, stored in store.stored_files().items():
-        seeds = sorted(stored.runs)
-        for seed in sorted(set(environment.CHECK_SEEDS) & set(seeds)) if key in check else seeds[:1]:
-            group = next((specs for group_seed, specs in groups if group_seed == seed
-                          and stored.spec.tag not in {spec.tag for spec in specs}), None)
-            if group is None:
-                groups.append((seed, group := []))
-            group.append(stored.spec)
-    return groups
-
-
 @pytest.mark.slow
 def test_retrained_runs_are_the_stored_runs_bit_for_bit(tmp_path, monkeypatch):
     monkeypatch.setenv("ACTEACH_CACHE", str(tmp_path))
     differing, retrained = [], 0
-    for seed, specs in retrained_sample():
+    check = {spec.key() for spec in environment.check_specs()}
+    for seed, specs in store.retraining_sample(check, environment.CHECK_SEEDS):
         results = runner.run_many(specs, [seed], use_cache=False, workers=os.cpu_count(), progress=False)
         for spec in specs:
             retrained += 1
