@@ -7,6 +7,8 @@ Prints, in one run and on empty caches:
   each wall time is from its floor, the worker-seconds divided by the cores;
 * the same N-seed reproduction computed by the code of the previous CPU math path (``--baseline``, the commit
   before the vendor-neutral path: MKL's matrix products with ``MKL_CBWR=AVX2``), and the ratio of the two;
+* the candidate math paths on the engine's matrix products: MKL as previously pinned, MKL's ``COMPATIBLE``
+  branch, and OpenBLAS's Haswell kernels;
 * where the time goes: a batch agent's critic fitting against this core's matrix-multiply rate (FLOP-bound), and
   an online update against the cost of dispatching its tensor operations (dispatch-bound);
 * online actor-critic at the OSPL-A spec with 5 seeds on every core, and SB3 A2C doing the same kind of work as its
@@ -60,6 +62,31 @@ results = run_many(specs, range(int(sys.argv[1])), progress=False, on_task=count
 wall = time.perf_counter() - start
 steps = {tag: sum(run.env_steps[-1] for run in experiment.runs if run.env_steps) for tag, experiment in results.items()}
 print(json.dumps({"wall": wall, "work": work, "steps": steps}))
+"""
+
+PRODUCT_SHAPES = [(5, 3000, 32, 64), (5, 3000, 64, 1), (5, 4000, 32, 32), (5, 200, 60, 60), (30, 8, 32, 32),
+                  (30, 20, 32, 256)]
+"""(lanes, rows, k, n) of matrix products the engine makes: batch critic layers (BBSPL-A, BMCSP-A), BSHA-A's
+layers, online layers (OSPL-A, OSPL3L-A)."""
+
+PRODUCTS_SCRIPT = """
+import json, sys, timeit
+import numpy as np, torch
+torch.set_num_threads(1)
+generator = torch.Generator().manual_seed(0)
+timings = []
+for lanes, rows, k, n in json.loads(sys.argv[1]):
+    a, b = torch.randn(lanes, rows, k, generator=generator), torch.randn(lanes, k, n, generator=generator)
+    out = torch.empty(lanes, rows, n)
+    if sys.argv[2] == "torch":
+        work = lambda: torch.bmm(a, b, out=out)
+    else:
+        from acteach.matmul import matmul
+        arrays = a.numpy(), b.numpy(), out.numpy()
+        work = lambda: matmul(*arrays[:2], out=arrays[2])
+    number = max(3, int(0.2 / max(1e-7, timeit.timeit(work, number=1))))
+    timings.append(min(timeit.repeat(work, number=number, repeat=5)) / number)
+print(json.dumps(timings))
 """
 
 BASELINE = "04d0013"
@@ -120,6 +147,25 @@ def full_reproductions(seeds: int, cores: int, baseline: str | None, quick: bool
     print(f"wall: {old['wall']:.1f} s on the previous path, {new['wall']:.1f} s now: {path_ratio:.2f}x (target <= "
           f"{TARGET_PATH_RATIO}x: {'met' if path_ratio <= TARGET_PATH_RATIO else 'missed'}); worker-seconds "
           f"{sum(new['work'].values()) / sum(old['work'].values()):.2f}x")
+
+
+def matrix_products() -> None:
+    """The candidate math paths on the engine's matrix products, one thread each, in processes of their own: MKL
+    with the previous pin (AVX2, which only Intel CPUs honour), MKL's COMPATIBLE branch, and OpenBLAS's Haswell
+    kernels (the pinned path)."""
+    paths = {"MKL, AVX2 asked": ("torch", {"MKL_CBWR": "AVX2"}),
+             "MKL COMPATIBLE": ("torch", {"MKL_CBWR": "COMPATIBLE"}),
+             "OpenBLAS Haswell": ("acteach", {})}
+    timings = {}
+    for label, (library, variables) in paths.items():
+        env = dict(os.environ, PYTHONPATH=str(REPO), **variables)
+        done = subprocess.run([sys.executable, "-c", PRODUCTS_SCRIPT, json.dumps(PRODUCT_SHAPES), library], env=env,
+                              check=True, capture_output=True, text=True)
+        timings[label] = json.loads(done.stdout.splitlines()[-1])
+    print("\nmatrix products, microseconds (one thread; (lanes, rows, k, n))")
+    print(f"{'shape':<22}" + "".join(f"{label:>19}" for label in paths))
+    for index, shape in enumerate(PRODUCT_SHAPES):
+        print(f"{str(shape):<22}" + "".join(f"{1e6 * timings[label][index]:>19.1f}" for label in paths))
 
 
 def where_the_time_goes(quick: bool) -> None:
@@ -244,6 +290,7 @@ def main() -> None:
           + (" (quick specs: not speed figures)" if args.quick else ""))
     if not args.skip_full:
         full_reproductions(args.seeds, cores, None if args.baseline == "none" else args.baseline, args.quick)
+    matrix_products()
     where_the_time_goes(args.quick)
 
     online = get_spec("OSPL-A", quick=args.quick)
