@@ -46,6 +46,16 @@ def check_specs() -> list[ExperimentSpec]:
     return [spec.quick() for spec in (*SPECS.values(), *VARIANTS.values())]
 
 
+def retraining_sample() -> list[tuple[ExperimentSpec, int]]:
+    """The stored runs the test command retrains to prove the stored results are this code's
+    (:func:`acteach.store.retraining_sample` for the book's eight experiments and its check set)."""
+    from .schedule import task_seconds
+
+    return store.retraining_sample({spec.key() for spec in SPECS.values()},
+                                   {spec.key() for spec in check_specs()}, CHECK_SEEDS,
+                                   lambda spec: task_seconds((spec, [0])))
+
+
 def current_environment() -> dict[str, str]:
     """This process's values of everything in :data:`ENVIRONMENT_LABELS`."""
     import gymnasium

@@ -211,6 +211,20 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
     return {spec.tag: ExperimentResults(spec, [found[spec.tag, seed] for seed in seeds]) for spec in specs}
 
 
+def retrain(todo: Sequence[tuple[ExperimentSpec, int]], *, workers: int | None = None, progress: bool | None = None,
+            on_task: TaskCallback | None = None) -> list[tuple[ExperimentSpec, RunResult]]:
+    """Train each (spec, seed) of ``todo`` from scratch on this machine, all in one pool of workers, without the
+    cache or the stored results: what a check of stored runs needs. Specs may share a tag (an experiment and its
+    quick version); the runs come back in the order of ``todo``."""
+    found = {}
+    for spec, results, seconds in _train_all(list(todo), workers, progress, None):
+        for result in results:
+            found[spec.key(), result.seed] = result
+        if on_task is not None:
+            on_task(spec, [result.seed for result in results], seconds)
+    return [(spec, found[spec.key(), seed]) for spec, seed in todo]
+
+
 def check_seeds(seeds: Iterable[int]) -> list[int]:
     """The seeds as a list; ``ValueError`` unless they are at least one non-negative integer."""
     seeds = list(seeds)

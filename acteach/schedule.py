@@ -41,9 +41,9 @@ def plan(todo: Sequence[tuple[ExperimentSpec, int]], workers: int) -> list[Task]
     """The tasks that train the runs of ``todo`` on ``workers`` workers, in the order they should start."""
     from .algorithms import lane_groups
 
-    seeds: dict[str, Task] = {}
-    for spec, seed in todo:
-        seeds.setdefault(spec.tag, (spec, []))[1].append(seed)
+    seeds: dict[tuple[str, str], Task] = {}
+    for spec, seed in todo:  # a quick version shares its experiment's tag, not its key
+        seeds.setdefault((spec.tag, spec.key()), (spec, []))[1].append(seed)
     tasks = [(spec, group) for spec, spec_seeds in seeds.values() for group in lane_groups(spec, spec_seeds)]
     tasks.sort(key=task_seconds, reverse=True)
     while True:

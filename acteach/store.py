@@ -20,7 +20,7 @@ import gzip
 import hashlib
 import json
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -93,20 +93,49 @@ def stored_files() -> dict[str, StoredRuns]:
     return {key: load_file(entry["file"], entry["sha256"]) for key, entry in index()["runs"].items()}
 
 
-def retraining_sample(check_keys: set[str], check_seeds: Iterable[int]) -> list[tuple[int, list[ExperimentSpec]]]:
-    """The stored runs that prove the store is this code's: the first stored seed of every spec, and every seed of
-    ``check_seeds`` of the specs in ``check_keys``; as (seed, specs) groups that train together, with distinct tags
-    in each (a quick version has its experiment's tag)."""
-    groups: list[tuple[int, list[ExperimentSpec]]] = []
-    for key, stored in stored_files().items():
+NUMERIC_FIELDS = ("actor_lr", "critic_lr", "gamma", "max_epoch", "stage_size", "critic_steps")
+"""Spec fields that change a run's numbers but not which code computes them: no branch of the engine reads them."""
+
+
+def code_settings(spec: ExperimentSpec) -> set[tuple[str, str]]:
+    """Every setting of ``spec`` that decides which code runs: each field but :data:`NUMERIC_FIELDS`, each quirk."""
+    fields = spec.learning_fields()
+    quirks = fields.pop("quirks")
+    return ({(name, repr(value)) for name, value in fields.items() if name not in NUMERIC_FIELDS}
+            | {(f"quirks.{name}", repr(value)) for name, value in quirks.items()})
+
+
+def retraining_sample(experiments: set[str], check_keys: set[str], check_seeds: Iterable[int],
+                      seconds: Callable[[ExperimentSpec], float]) -> list[tuple[ExperimentSpec, int]]:
+    """The stored runs whose retraining proves the store is this code's, as (spec, seed) pairs.
+
+    * In class mode, every stored spec, at its first stored seed, and the check set (``check_keys``) at every seed
+      of ``check_seeds``: every spec's code, through its first epochs.
+    * In full, at their first stored seed: the experiments (``experiments``: the keys of the book's eight), every
+      full spec whose class-mode version is not stored, and then, chosen greedily for the most new settings per
+      second of training (``seconds``), specs until every setting (:func:`code_settings`) that any stored full spec
+      uses is used by one retrained in full. A full spec left out shares each of its settings with one retrained
+      in full, and is retrained itself in class mode.
+    """
+    files = sorted(stored_files().items())
+    stored_keys = {key for key, _ in files}
+    full = {key: stored.spec for key, stored in files if stored.spec != stored.spec.quick()}
+    chosen = {key for key, spec in full.items() if key in experiments or spec.quick().key() not in stored_keys}
+    uncovered = set().union(*map(code_settings, full.values())) - set().union(set(), *(code_settings(full[key])
+                                                                                        for key in chosen))
+    while uncovered:
+        key = max((key for key in full if key not in chosen),
+                  key=lambda key: (len(code_settings(full[key]) & uncovered) / seconds(full[key]), key))
+        chosen.add(key)
+        uncovered -= code_settings(full[key])
+    sample = []
+    for key, stored in files:
         seeds = sorted(stored.runs)
-        for seed in sorted(set(check_seeds) & set(seeds)) if key in check_keys else seeds[:1]:
-            group = next((specs for group_seed, specs in groups if group_seed == seed
-                          and stored.spec.tag not in {spec.tag for spec in specs}), None)
-            if group is None:
-                groups.append((seed, group := []))
-            group.append(stored.spec)
-    return groups
+        if key in check_keys:
+            sample += [(stored.spec, seed) for seed in sorted(set(check_seeds) & set(seeds))]
+        elif key in chosen or key not in full:
+            sample.append((stored.spec, seeds[0]))
+    return sample
 
 
 def restamp(code_version: str, training_code: str) -> None:

@@ -15,8 +15,8 @@ in ``acteach/data/book_hashes.json``. Both are replaced, so runs of an earlier t
 Afterwards ``scripts/execute_notebooks.py`` writes the notebooks' outputs, replaying the stored runs.
 
 ``--restamp`` is for a change to the training code that should not change a number (a refactoring): it retrains
-what the test command retrains (the first stored seed of every spec and the check set), and only if every run is
-the stored one bit for bit does it name the new code in the index, so that the stored runs replay again.
+what the test command retrains (``acteach.environment.retraining_sample``), and only if every run is the stored one bit
+for bit does it name the new code in the index, so that the stored runs replay again.
 
 ``--check`` (the main job's last step) compares instead: every stored run is taken from the cache, or trained
 where the cache lacks it (replay off), and must have its stored result hash. It exits 1 when one differs, and
@@ -125,22 +125,16 @@ def check() -> int:
 
 def restamp() -> int:
     """Retrain the test command's sample; if every run is the stored one, stamp the index with this code."""
-    os.environ[store.REPLAY_VARIABLE] = "0"
     record = store.index()
-    check = {spec.key() for spec in environment.check_specs()}
-    differing, retrained = [], 0
-    for seed, specs in store.retraining_sample(check, environment.CHECK_SEEDS):
-        results = runner.run_many(specs, [seed], use_cache=False)
-        for spec in specs:
-            retrained += 1
-            if results[spec.tag].runs[0].result_hash() != record["runs"][spec.key()]["hashes"][str(seed)]:
-                differing.append(f"{spec.tag} seed {seed}")
+    runs = runner.retrain(environment.retraining_sample())
+    differing = [f"{spec.tag} seed {run.seed}" for spec, run in runs
+                 if run.result_hash() != record["runs"][spec.key()]["hashes"][str(run.seed)]]
     if differing:
-        print(f"{len(differing)} of {retrained} retrained runs differ ({', '.join(differing[:10])}): this code "
+        print(f"{len(differing)} of {len(runs)} retrained runs differ ({', '.join(differing[:10])}): this code "
               "computes other numbers; record the results again instead", file=sys.stderr)
         return 1
     store.restamp(runner.code_version(), runner.training_code())
-    print(f"{retrained} runs retrained bit for bit; the stored results are now stamped with training code "
+    print(f"{len(runs)} runs retrained bit for bit; the stored results are now stamped with training code "
           f"{runner.code_version()} (was {record['code_version']})")
     return 0
 

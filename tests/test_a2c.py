@@ -225,9 +225,11 @@ def test_one_update_agrees_with_the_engine(tag, setting, dtype):
 
 AGREEING_EPOCHS = {"BMCSP-A": 3, "BMCSPN-NoD-A": 3, "BBSPL-A": 3, "BSHA-A": 10, "OSPL-A": 2, "OSPL3L-A": 2,
                    "OSHA-A": 2, "OSTWO-H": 2, "OSTWO-H-SL": 2}
-"""Epochs compared per spec: at most a third of the fewest epochs the two agreed for in full-length runs of seeds
-0-3 (BMCSP-A 7-15, BMCSPN-NoD-A 7-14, BBSPL-A 7-19, BSHA-A 50-112, OSPL-A 30 to all 45, OSPL3L-A 28-39, OSHA-A 7-27,
-OSTWO-H 7-16, OSTWO-H-SL 10-13); from the first epoch that differs on, the two runs are different samples."""
+"""Epochs compared per spec: at most a third of the fewest epochs the two agreed for when the margins were set, in
+full-length runs of seeds 0-3 on the engine's earlier math path (BMCSP-A 7-15, BMCSPN-NoD-A 7-14, BBSPL-A 7-19,
+BSHA-A 50-112, OSPL-A 30 to all 45, OSPL3L-A 28-39, OSHA-A 7-27, OSTWO-H 7-16, OSTWO-H-SL 10-13); where the first
+epoch that differs falls moves with the rounding, so the margin is wide. From that epoch on, the two runs are
+different samples."""
 
 @pytest.mark.parametrize("tag", ALL_SPECS)
 def test_the_first_epochs_play_the_engines_episodes(tag):

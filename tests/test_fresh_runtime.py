@@ -194,10 +194,10 @@ def test_every_notebook_runs_start_to_end_after_installing_itself(runtime):
         assert re.search(rf"^  Python +{re.escape(FRESH_VERSION)} ", report, re.M), f"{name}: {report}"
 
     # A regular install, package data included, not this working tree on the path.
-    check = ("import acteach, acteach.environment as e; from importlib.resources import files; "
-             "print(acteach.__file__); print(files('acteach').joinpath('data', e.HASHES_FILE).is_file())")
+    check = ("import acteach, acteach.store as s; print(acteach.__file__); "
+             "print(len(s.stored_files()) == len(s.index()['runs']) > 0)")
     where, data = run([str(runtime.python), "-c", check], cwd=runtime.root / "content").stdout.split()
-    assert Path(where).is_relative_to(runtime.root / "venv") and data == "True"
+    assert Path(where).is_relative_to(runtime.root / "venv") and data == "True", "the stored results are not installed"
 
 
 TRAINING_CHECK = """

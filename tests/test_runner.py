@@ -13,7 +13,7 @@ import pytest
 from acteach import runner
 from acteach.record import RunResult
 from acteach.algorithms import lane_groups
-from acteach.runner import BOOK_SEEDS, cache_path, load_cached, run, run_many, store
+from acteach.runner import BOOK_SEEDS, cache_path, cache_run, load_cached, run, run_many
 from acteach.schedule import makespan, plan, task_seconds
 from acteach.specs import SPECS, get_spec
 
@@ -32,7 +32,7 @@ def test_finished_runs_are_cached_and_reused(cache):
     assert len(files) == 2 and all(path.parent.name == "OSPL-A" for path in files)
     record = json.loads(files[0].read_text())
     assert record["format"] == "acteach-run/1" and record["spec"]["tag"] == "OSPL-A"
-    store(QUICK, fake_result(QUICK, 1))  # a planted result proves the second call reads the cache
+    cache_run(QUICK, fake_result(QUICK, 1))  # a planted result proves the second call reads the cache
     second = run(QUICK, seeds=[0, 1])
     assert second.runs[0].result_hash() == first.runs[0].result_hash()
     assert second.runs[1].parameter_hash == "fake"
@@ -47,7 +47,7 @@ def test_the_cache_key_is_spec_seed_and_code(cache):
 
 
 def test_corrupted_cache_file_is_reported_and_recomputed(cache):
-    store(QUICK, fake_result(QUICK, 0))
+    cache_run(QUICK, fake_result(QUICK, 0))
     path = cache_path(QUICK, 0)
     record = json.loads(path.read_text())
     record["result"]["average_return"] = [1.0]

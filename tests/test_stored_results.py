@@ -2,20 +2,20 @@
 
 The notebooks under nbval replay their runs from ``acteach/data`` (conftest.py), so every number they print comes
 from the stored runs. This module is what ties those runs to the code: it checks that the store is whole, and it
-retrains, from scratch and in full, the first stored seed of every spec a notebook shows (every experiment, variant
-and sweep point, in full and in class mode), plus the quick check set of ``scripts/check_hashes.py``, and
-requires each run's result hash to be the stored one. A change to the training code that changes any number
-changes the bits of every run it touches, so one seed per spec catches it; the main job (``scripts/reproduce.sh``)
-retrains every stored run.
+retrains from scratch a sample of the stored runs (:func:`acteach.store.retraining_sample`) and requires each
+run's result hash to be the stored one: every stored spec in class mode, the check set of
+``scripts/check_hashes.py``, and in full the book's eight experiments and enough other specs that every setting
+a stored spec uses (network, target, batch size, each quirk's value) runs to its last epoch. A change to the
+training code that changes any number changes the bits of every run it touches, so this catches it; the main job
+(``scripts/reproduce.sh``) retrains every stored run.
 """
 
 from __future__ import annotations
 
-import os
-
 import pytest
 
 from acteach import environment, runner, store
+from acteach.specs import SPECS
 
 INDEX = store.index()
 
@@ -40,18 +40,23 @@ def test_the_check_set_is_stored():
         assert set(map(str, environment.CHECK_SEEDS)) <= set(stored), f"{spec.tag}: check seeds not stored"
 
 
+def test_the_sample_retrains_every_experiment_in_full_and_every_stored_spec():
+    sample = environment.retraining_sample()
+    retrained = {spec.key() for spec, _ in sample}
+    in_full = [spec for spec, _ in sample if spec != spec.quick()]
+    assert {spec.key() for spec in SPECS.values()} <= {spec.key() for spec in in_full}
+    for key, stored in store.stored_files().items():
+        assert key in retrained or stored.spec.quick().key() in retrained, f"{stored.spec.tag} is not retrained"
+    stored_full = [stored.spec for stored in store.stored_files().values() if stored.spec != stored.spec.quick()]
+    assert set().union(*map(store.code_settings, stored_full)) <= set().union(*map(store.code_settings, in_full))
+
+
 @pytest.mark.slow
-def test_retrained_runs_are_the_stored_runs_bit_for_bit(tmp_path, monkeypatch):
-    monkeypatch.setenv("ACTEACH_CACHE", str(tmp_path))
-    differing, retrained = [], 0
-    check = {spec.key() for spec in environment.check_specs()}
-    for seed, specs in store.retraining_sample(check, environment.CHECK_SEEDS):
-        results = runner.run_many(specs, [seed], use_cache=False, workers=os.cpu_count(), progress=False)
-        for spec in specs:
-            retrained += 1
-            if results[spec.tag].runs[0].result_hash() != INDEX["runs"][spec.key()]["hashes"][str(seed)]:
-                differing.append(f"{spec.tag} seed {seed}")
-    print(f"\n{retrained} stored runs retrained, {len(differing)} differ")
-    assert not differing, (f"{len(differing)} of {retrained} retrained runs differ from the stored ones "
+def test_retrained_runs_are_the_stored_runs_bit_for_bit():
+    runs = runner.retrain(environment.retraining_sample(), progress=False)
+    differing = [f"{spec.tag} seed {run.seed}" for spec, run in runs
+                 if run.result_hash() != INDEX["runs"][spec.key()]["hashes"][str(run.seed)]]
+    print(f"\n{len(runs)} stored runs retrained, {len(differing)} differ")
+    assert not differing, (f"{len(differing)} of {len(runs)} retrained runs differ from the stored ones "
                            f"({', '.join(differing[:10])}): the training code computes other numbers than the book "
                            "shows; if that is meant, record the results again (scripts/record_results.py)")
