@@ -45,8 +45,14 @@ PINNED_ENVIRONMENT = {
 
 CPUINFO = Path("/proc/cpuinfo")
 
-PINNED_PATH = {"aten": "AVX2", "blas": "OpenBLAS Haswell, 1 thread", "mkl": "COMPATIBLE", "numpy_simd": "X86_V3"}
+PINNED_PATH = {"aten": "AVX2", "blas": "OpenBLAS Haswell, 1 thread", "mkl": "COMPATIBLE",
+               "numpy_simd": "without AVX-512"}
 """What the libraries report on the pinned path (:func:`math_path`)."""
+
+NUMPY_AVX512_BEFORE_2_3 = ("AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL "
+                           "AVX512_SPR")
+"""numpy's AVX-512 targets as numpy named them before 2.3 (Colab's numpy, for one): a name a numpy does not know
+only draws a warning, and the ones it knows are what must be switched off."""
 
 
 @functools.cache
@@ -63,7 +69,23 @@ def has_pinned_path() -> bool:
 
 def worker_environment() -> dict[str, str]:
     """The variables a training worker starts with here: the pinned path where the CPU has it, one thread always."""
-    return dict(PINNED_ENVIRONMENT) if has_pinned_path() else dict(THREADS)
+    if not has_pinned_path():
+        return dict(THREADS)
+    environment = dict(PINNED_ENVIRONMENT)
+    if _numpy_version() < (2, 3):
+        environment["NPY_DISABLE_CPU_FEATURES"] = NUMPY_AVX512_BEFORE_2_3
+    return environment
+
+
+def _numpy_version() -> tuple[int, int]:
+    """numpy's version, read without importing numpy (its variables must be set first)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        major, minor = version("numpy").split(".")[:2]
+        return int(major), int(minor)
+    except (PackageNotFoundError, ValueError):
+        return (0, 0)
 
 
 def pin_this_process() -> None:
@@ -91,7 +113,7 @@ def pinned_environment() -> Iterator[None]:
 
 def math_path() -> dict[str, str]:
     """What this process's libraries report they compute with: ATen's instruction set, numpy's BLAS with its kernel
-    set and threads, MKL's reproducibility branch (``"none"`` without MKL) and numpy's widest dispatch target."""
+    set and threads, MKL's reproducibility branch (``"none"`` without MKL) and whether numpy uses AVX-512."""
     import torch
 
     return {"aten": torch.backends.cpu.get_cpu_capability(), "blas": _numpy_blas(), "mkl": _mkl_branch(),
@@ -175,10 +197,12 @@ def _mkl_branch() -> str:
 
 
 def _numpy_simd() -> str:
-    """The widest of numpy's dispatch targets enabled here (``X86_V3``: AVX2 and FMA; ``X86_V4``: AVX-512)."""
+    """Whether numpy dispatches to any of its AVX-512 targets here (``X86_V4`` and beyond, or ``AVX512*`` before
+    numpy 2.3)."""
     try:
         from numpy._core import _multiarray_umath as umath
     except ImportError:  # numpy < 2
         from numpy.core import _multiarray_umath as umath
     enabled = [target for target in umath.__cpu_dispatch__ if umath.__cpu_features__.get(target)]
-    return enabled[-1] if enabled else "baseline"
+    wide = [target for target in enabled if target.startswith(("AVX512", "X86_V4"))]
+    return "with AVX-512" if wide else "without AVX-512"
