@@ -38,16 +38,16 @@ PINNED_ENVIRONMENT = {
     "OPENBLAS_CORETYPE": "Haswell",
     "MKL_CBWR": "COMPATIBLE",
     "ATEN_CPU_CAPABILITY": "avx2",
-    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",  # numpy's AVX-512 targets (numpy 2.3 and later)
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",  # numpy 2.3 and later
     **THREADS,
 }
 """The environment of every training worker on a CPU that has the pinned path."""
 
-CPUINFO = Path("/proc/cpuinfo")
-
 PINNED_PATH = {"aten": "AVX2", "blas": "OpenBLAS Haswell, 1 thread", "mkl": "COMPATIBLE",
                "numpy_simd": "without AVX-512"}
 """What the libraries report on the pinned path (:func:`math_path`)."""
+
+CPUINFO = Path("/proc/cpuinfo")
 
 NUMPY_AVX512_BEFORE_2_3 = ("AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL "
                            "AVX512_SPR")
@@ -126,16 +126,18 @@ def is_pinned() -> bool:
 
 
 def check_pinned() -> None:
-    """Raise unless this process computes on the pinned path, on a CPU that has one (a worker started without
-    the variables, or a process that loaded torch or numpy before acteach)."""
+    """Raise unless this process computes on the pinned path, on a CPU that has one
+    (a worker started without the variables, or a process that loaded torch or numpy
+    before acteach)."""
     if not has_pinned_path():
         return
     here = math_path()
-    wrong = [f"{name} {here[name]} (pinned: {PINNED_PATH[name]})" for name in PINNED_PATH
-             if here[name] != PINNED_PATH[name]]
+    wrong = [f"{name} {here[name]} (pinned: {PINNED_PATH[name]})"
+             for name in PINNED_PATH if here[name] != PINNED_PATH[name]]
     if wrong:
-        raise RuntimeError(f"not on the pinned CPU math path: {'; '.join(wrong)}; start the process with "
-                           "acteach.cpu.PINNED_ENVIRONMENT set, or import acteach before torch and numpy")
+        raise RuntimeError(f"not on the pinned CPU math path: {'; '.join(wrong)}; "
+                           "start the process with acteach.cpu.PINNED_ENVIRONMENT set, "
+                           "or import acteach before torch and numpy")
 
 
 def _numpy_blas() -> str:

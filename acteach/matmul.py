@@ -17,7 +17,7 @@ import torch
 
 
 def matmul(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``a @ b`` over the last two axes (``(..., m, k) @ (..., k, n)``), into ``out`` when given."""
+    """``a @ b`` over the last two axes, ``(..., m, k) @ (..., k, n)``; into ``out``."""
     if a.shape[-1] == 1:  # ATen broadcasts many times faster than numpy
         return torch.mul(torch.from_numpy(a), torch.from_numpy(b),
                          out=None if out is None else torch.from_numpy(out)).numpy()
