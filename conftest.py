@@ -7,7 +7,9 @@ starts, computes on the pinned CPU path. Every session starts from an empty resu
 the same session and requires them bit for bit, so what nbval compares rests on runs this code computes.
 """
 
+import atexit
 import os
+import shutil
 import tempfile
 
 import acteach  # noqa: F401  (sets the CPU pinning variables before torch and numpy initialise)
@@ -15,4 +17,8 @@ import acteach  # noqa: F401  (sets the CPU pinning variables before torch and n
 os.environ["ACTEACH_PROGRESS"] = "0"
 os.environ.setdefault("ACTEACH_REPLAY", "1")
 # CI names an empty directory (ACTEACH_TEST_CACHE) to publish the book from the runs the suite verified.
-os.environ["ACTEACH_CACHE"] = os.environ.get("ACTEACH_TEST_CACHE") or tempfile.mkdtemp(prefix="acteach-test-cache-")
+if os.environ.get("ACTEACH_TEST_CACHE"):
+    os.environ["ACTEACH_CACHE"] = os.environ["ACTEACH_TEST_CACHE"]
+else:
+    os.environ["ACTEACH_CACHE"] = tempfile.mkdtemp(prefix="acteach-test-cache-")
+    atexit.register(shutil.rmtree, os.environ["ACTEACH_CACHE"], ignore_errors=True)
