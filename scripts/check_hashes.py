@@ -25,7 +25,9 @@ from acteach import cpu, environment, runner  # noqa: E402
 
 
 def cpu_model() -> str:
-    """The CPU's vendor, model name and AVX-512 support as Linux reports them (``/proc/cpuinfo``)."""
+    """The CPU's vendor, model name, family and model numbers (a virtual machine's model name may not name the
+    generation: AMD family 23 is Zen 1 and 2, family 25 Zen 3 and 4) and AVX-512 support, as Linux reports them
+    (``/proc/cpuinfo``)."""
     fields: dict[str, str] = {}
     try:
         for line in cpu.CPUINFO.read_text(encoding="utf-8").splitlines():
@@ -34,7 +36,9 @@ def cpu_model() -> str:
     except OSError:
         pass
     avx512 = "with AVX-512" if "avx512f" in fields.get("flags", "").split() else "without AVX-512"
-    return f"{fields.get('vendor_id', '?')}, {fields.get('model name', platform.processor() or '?')}, {avx512}"
+    name = fields.get("model name", platform.processor() or "?")
+    family = f"family {fields.get('cpu family', '?')} model {fields.get('model', '?')}"
+    return f"{fields.get('vendor_id', '?')}, {name} ({family}), {avx512}"
 
 
 def main() -> int:
