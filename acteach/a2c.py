@@ -1,13 +1,16 @@
-"""One-step Advantage Actor-Critic on CartPole, one run with one seed, to be read top to bottom.
+"""One-step Advantage Actor-Critic on CartPole, one run with one seed,
+to be read top to bottom.
 
-The book shows this file beside its equations. It computes what the training engine (:mod:`acteach.algorithms`)
-computes, the plain way: ``torch.nn`` modules, autograd, a gymnasium loop, one run at a time. (The engine trains
-many seeds side by side with hand-written gradients: fast, and hard to read.) Tests check that one update of each
-gives the same numbers to float32 rounding, and that both play the same episodes.
+The book shows this file beside its equations. It computes what the training engine
+(:mod:`acteach.algorithms`) computes, the plain way: ``torch.nn`` modules, autograd,
+a gymnasium loop, one run at a time. (The engine trains many seeds side by side with
+hand-written gradients: fast, and hard to read.) Tests check that one update of each gives
+the same numbers to float32 rounding, and that both play the same episodes.
 
-A run is a function of (spec, seed): the weights come from the run's network seed, and every episode draws its
-start state and the uniform numbers that pick its actions from a stream of its own (:mod:`acteach.envs`).
-Notation follows Sutton & Barto: s_t, a_t, r_t, discount gamma, policy pi(a|s), critic V(s), targets y_t.
+A run is a function of (spec, seed): the weights come from the run's network seed,
+and every episode draws its start state and the uniform numbers that pick its actions from
+a stream of its own (:mod:`acteach.envs`). Notation follows Sutton & Barto: s_t, a_t, r_t,
+discount gamma, policy pi(a|s), critic V(s), targets y_t.
 """
 
 from __future__ import annotations
@@ -24,13 +27,16 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from .envs import ACTION_COUNT, OBSERVATION_SIZE, episode_streams, network_seed, sample_action
+from .envs import (ACTION_COUNT, OBSERVATION_SIZE, episode_streams, network_seed,
+                   sample_action)
 from .record import RunResult
 from .specs import ExperimentSpec
 
 
-def mlp(sizes: list[int], activation: nn.Module, activate_output: bool = False) -> nn.Sequential:
-    """Dense layers sizes[0] -> ... -> sizes[-1], ``activation`` between them (and after the last, if asked)."""
+def mlp(sizes: list[int], activation: nn.Module,
+        activate_output: bool = False) -> nn.Sequential:
+    """Dense layers sizes[0] -> ... -> sizes[-1], ``activation`` between them
+    (and after the last, if asked)."""
     layers: list[nn.Module] = []
     for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
         layers += [nn.Linear(fan_in, fan_out), activation]
@@ -38,30 +44,36 @@ def mlp(sizes: list[int], activation: nn.Module, activate_output: bool = False) 
 
 
 class ActorCritic(nn.Module):
-    """The actor's logits and the critic's V(s): logits = actor_head(trunk(s)), V(s) = critic_head(trunk(s)).
+    """The actor's logits and the critic's V(s): logits = actor_head(trunk(s)),
+    V(s) = critic_head(trunk(s)).
 
-    ``split``: no trunk, two separate networks. ``shared_lower``: the first hidden layer is the trunk.
-    ``shared``: the trunk is the whole policy network, and the value is one linear unit on its two logits (2019)
-    or on its last hidden layer (``quirks.value_head="hidden"``).
+    ``split``: no trunk, two separate networks. ``shared_lower``: the first hidden layer
+    is the trunk. ``shared``: the trunk is the whole policy network, and the value is
+    one linear unit on its two logits (2019) or on its last hidden layer
+    (``quirks.value_head="hidden"``).
     """
 
     def __init__(self, spec: ExperimentSpec) -> None:
         super().__init__()
-        activation = {"relu": nn.ReLU(), "tanh": nn.Tanh(),
-                      "leaky_relu": nn.LeakyReLU(spec.quirks.leaky_relu_slope)}[spec.activation]
+        activation = {
+            "relu": nn.ReLU(), "tanh": nn.Tanh(),
+            "leaky_relu": nn.LeakyReLU(spec.quirks.leaky_relu_slope)}[spec.activation]
         s, a, hidden = OBSERVATION_SIZE, ACTION_COUNT, list(spec.hidden)
         if spec.network == "split":
             self.trunk = nn.Identity()
-            self.actor_head, self.critic_head = mlp([s, *hidden, a], activation), mlp([s, *hidden, 1], activation)
+            self.actor_head, self.critic_head = (mlp([s, *hidden, a], activation),
+                                                 mlp([s, *hidden, 1], activation))
         elif spec.network == "shared_lower":
             self.trunk = mlp([s, hidden[0]], activation, activate_output=True)
-            self.actor_head, self.critic_head = mlp([*hidden, a], activation), mlp([*hidden, 1], activation)
+            self.actor_head, self.critic_head = (mlp([*hidden, a], activation),
+                                                 mlp([*hidden, 1], activation))
         elif spec.quirks.value_head == "logits":
             self.trunk, self.actor_head = mlp([s, *hidden, a], activation), nn.Identity()
             self.critic_head = mlp([a, 1], activation)
         else:
             self.trunk = mlp([s, *hidden], activation, activate_output=True)
-            self.actor_head, self.critic_head = mlp([hidden[-1], a], activation), mlp([hidden[-1], 1], activation)
+            self.actor_head, self.critic_head = (mlp([hidden[-1], a], activation),
+                                                 mlp([hidden[-1], 1], activation))
 
     def logits(self, obs: Tensor) -> Tensor:
         """pi(.|s) = softmax(logits)."""
@@ -71,37 +83,43 @@ class ActorCritic(nn.Module):
         return self.critic_head(self.trunk(obs)).squeeze(-1)
 
     def layers(self, *parts: nn.Module) -> list[nn.Linear]:
-        """The dense layers of ``parts``, by default in the engine's order: actor head, trunk, critic head."""
+        """The dense layers of ``parts``, by default in the engine's order:
+        actor head, trunk, critic head."""
         return [layer for part in parts or (self.actor_head, self.trunk, self.critic_head)
                 for layer in part.modules() if isinstance(layer, nn.Linear)]
 
 
 @torch.no_grad()
 def initialize(agent: ActorCritic, init: str, generator: torch.Generator) -> None:
-    """TF1's kernels (Glorot-uniform, or truncated He-normal) and zero biases, trunk first, as the engine draws
-    them. TF's kernel is (fan_in, fan_out), ``nn.Linear.weight`` its transpose: drawn in TF's shape, it takes the
-    generator's numbers in the engine's order."""
+    """TF1's kernels (Glorot-uniform, or truncated He-normal) and zero biases,
+    trunk first, as the engine draws them. TF's kernel is (fan_in, fan_out),
+    ``nn.Linear.weight`` its transpose: drawn in TF's shape, it takes the generator's
+    numbers in the engine's order."""
     for layer in agent.layers(agent.trunk, agent.actor_head, agent.critic_head):
         kernel = torch.empty(layer.in_features, layer.out_features)
         if init == "glorot_uniform":
             nn.init.xavier_uniform_(kernel, generator=generator)
         else:
-            std = math.sqrt(2.0 / layer.in_features) / 0.87962566103423978  # TF's correction for the cut tails
-            nn.init.trunc_normal_(kernel, 0.0, std, -2 * std, 2 * std, generator=generator)
+            # TF's correction for the cut tails
+            std = math.sqrt(2.0 / layer.in_features) / 0.87962566103423978
+            nn.init.trunc_normal_(kernel, 0.0, std, -2 * std, 2 * std,
+                                  generator=generator)
         layer.weight.copy_(kernel.T)
         layer.bias.zero_()
 
 
 def flat_parameters(agent: ActorCritic) -> Tensor:
-    """Every parameter in one vector, laid out as the engine lays out a run's: a parameter hash means the same."""
-    return torch.cat([tensor.detach().reshape(-1) for layer in agent.layers() for tensor in (layer.weight.T,
-                                                                                             layer.bias)])
+    """Every parameter in one vector, laid out as the engine lays out a run's: a parameter
+    hash means the same."""
+    return torch.cat([tensor.detach().reshape(-1) for layer in agent.layers()
+                      for tensor in (layer.weight.T, layer.bias)])
 
 
 class TF1Adam(torch.optim.Adam):
-    """Adam as TensorFlow 1 computes it: theta <- theta - lr_t m / (sqrt(v) + eps), lr_t = lr sqrt(1 - beta2^t) /
-    (1 - beta1^t). TF1 adds eps before the bias correction, PyTorch after it: this is PyTorch's Adam with
-    eps / sqrt(1 - beta2^t) in place of eps, and differs from it only where gradients are about that small."""
+    """Adam as TensorFlow 1 computes it: theta <- theta - lr_t m / (sqrt(v) + eps),
+    lr_t = lr sqrt(1 - beta2^t) / (1 - beta1^t). TF1 adds eps before the bias correction,
+    PyTorch after it: this is PyTorch's Adam with eps / sqrt(1 - beta2^t) in place of eps,
+    and differs from it only where gradients are about that small."""
 
     @torch.no_grad()
     def step(self) -> None:
@@ -112,15 +130,16 @@ class TF1Adam(torch.optim.Adam):
                 if not state:
                     state.update(step=0, m=torch.zeros_like(p), v=torch.zeros_like(p))
                 state["step"] += 1
-                lr_t = group["lr"] * math.sqrt(1.0 - beta2 ** state["step"]) / (1.0 - beta1 ** state["step"])
+                lr_t = (group["lr"] * math.sqrt(1.0 - beta2 ** state["step"])
+                        / (1.0 - beta1 ** state["step"]))
                 state["m"].mul_(beta1).add_(p.grad, alpha=1.0 - beta1)
                 state["v"].mul_(beta2).addcmul_(p.grad, p.grad, value=1.0 - beta2)
                 p.addcdiv_(state["m"], state["v"].sqrt().add_(group["eps"]), value=-lr_t)
 
 
 def make_agent(spec: ExperimentSpec, seed: int) -> tuple[ActorCritic, TF1Adam, TF1Adam]:
-    """The networks, initialised from the run's seed, and an Adam for the actor and one for the critic: a shared
-    trunk is moved by both, each with its own Adam state."""
+    """The networks, initialised from the run's seed, and an Adam for the actor and one
+    for the critic: a shared trunk is moved by both, each with its own Adam state."""
     agent = ActorCritic(spec)
     initialize(agent, spec.quirks.init, torch.Generator().manual_seed(network_seed(seed)))
     actor = [*agent.trunk.parameters(), *agent.actor_head.parameters()]
@@ -129,7 +148,8 @@ def make_agent(spec: ExperimentSpec, seed: int) -> tuple[ActorCritic, TF1Adam, T
 
 
 def reward_to_go(rewards: list[float], gamma: float) -> list[float]:
-    """Monte-Carlo targets G_t = sum_{k >= t} gamma^(k-t) r_k of one whole episode, by G_t = r_t + gamma G_{t+1}."""
+    """Monte-Carlo targets G_t = sum_{k >= t} gamma^(k-t) r_k of one whole episode,
+    by G_t = r_t + gamma G_{t+1}."""
     returns, following = [], 0.0
     for reward in reversed(rewards):
         following = reward + gamma * following
@@ -137,8 +157,10 @@ def reward_to_go(rewards: list[float], gamma: float) -> list[float]:
     return returns[::-1]
 
 
-def bootstrap_targets(rewards: Tensor, next_values: Tensor, bootstrap_mask: Tensor, gamma: float) -> Tensor:
-    """One-step targets y_t = r_t + gamma V(s_{t+1}), with V(s_{t+1}) taken as 0 where the bootstrap mask is 0."""
+def bootstrap_targets(rewards: Tensor, next_values: Tensor, bootstrap_mask: Tensor,
+                      gamma: float) -> Tensor:
+    """One-step targets y_t = r_t + gamma V(s_{t+1}), with V(s_{t+1}) taken as 0 where
+    the bootstrap mask is 0."""
     return rewards + gamma * bootstrap_mask * next_values
 
 
@@ -148,7 +170,8 @@ def advantage(targets: Tensor, values: Tensor) -> Tensor:
 
 
 def actor_loss(logits: Tensor, actions: Tensor, advantages: Tensor) -> Tensor:
-    """L_actor = -mean_t log pi(a_t|s_t) A_t, the advantage held constant: its gradient is the policy gradient."""
+    """L_actor = -mean_t log pi(a_t|s_t) A_t, the advantage held constant: its gradient is
+    the policy gradient."""
     log_pi = torch.log_softmax(logits, -1).gather(-1, actions[:, None]).squeeze(-1)
     return -(log_pi * advantages.detach()).mean()
 
@@ -160,8 +183,9 @@ def critic_loss(values: Tensor, targets: Tensor) -> Tensor:
 
 @dataclass
 class Batch:
-    """Transitions (s_t, a_t, r_t, s_{t+1}), one row each. The bootstrap mask is 1.0 where the target may use
-    V(s_{t+1}) and 0.0 where the episode is taken to have ended; ``returns`` are Monte-Carlo targets G_t."""
+    """Transitions (s_t, a_t, r_t, s_{t+1}), one row each. The bootstrap mask is 1.0
+    where the target may use V(s_{t+1}) and 0.0 where the episode is taken to have ended;
+    ``returns`` are Monte-Carlo targets G_t."""
 
     obs: Tensor
     actions: Tensor
@@ -171,17 +195,21 @@ class Batch:
     returns: Tensor | None = None
 
 
-def two_input_critic_loss(agent: ActorCritic, batch: Batch, gamma: float, residual: bool) -> Tensor:
-    """The critic evaluated on s_t and s_{t+1} at once: L = mean_t (r_t + gamma V(s_{t+1}) - V(s_t))^2. With
-    ``residual`` the gradient flows through V(s_{t+1}) too (the 2019 OSTWO-H); otherwise V(s_{t+1}) is a constant."""
+def two_input_critic_loss(agent: ActorCritic, batch: Batch, gamma: float,
+                          residual: bool) -> Tensor:
+    """The critic evaluated on s_t and s_{t+1} at once:
+    L = mean_t (r_t + gamma V(s_{t+1}) - V(s_t))^2. With ``residual`` the gradient flows
+    through V(s_{t+1}) too (the 2019 OSTWO-H); otherwise V(s_{t+1}) is a constant."""
     both = agent.value(torch.cat((batch.obs, batch.next_obs)))
     values, next_values = both[:len(batch.obs)], both[len(batch.obs):]
     next_values = next_values if residual else next_values.detach()
-    return critic_loss(values, bootstrap_targets(batch.rewards, next_values, batch.bootstrap_mask, gamma))
+    return critic_loss(values, bootstrap_targets(batch.rewards, next_values,
+                                                 batch.bootstrap_mask, gamma))
 
 
 class Transition(NamedTuple):
-    """One step: s_t, a_t, r_t, s_{t+1}, and whether the episode ended there by a fall or the time limit."""
+    """One step: s_t, a_t, r_t, s_{t+1}, and whether the episode ended there by a fall
+    or the time limit."""
 
     obs: np.ndarray
     action: int
@@ -192,19 +220,22 @@ class Transition(NamedTuple):
 
 
 def make_env(spec: ExperimentSpec) -> gym.Env:
-    with warnings.catch_warnings(action="ignore", category=DeprecationWarning):  # gymnasium finds v0 out of date
+    # gymnasium finds v0 out of date
+    with warnings.catch_warnings(action="ignore", category=DeprecationWarning):
         return gym.make(spec.env_id)
 
 
-def run_episode(env: gym.Env, agent: ActorCritic, seed: int, number: int) -> Iterator[Transition]:
-    """Episode ``number`` of run ``seed``, one transition at a time; each a_t ~ pi(.|s_t) comes from the agent as it
-    is at that step (the online agent learns between steps): the first action whose cumulative probability exceeds
-    the step's uniform number."""
+def run_episode(env: gym.Env, agent: ActorCritic, seed: int,
+                number: int) -> Iterator[Transition]:
+    """Episode ``number`` of run ``seed``, one transition at a time; each a_t ~ pi(.|s_t)
+    comes from the agent as it is at that step (the online agent learns between steps):
+    the first action whose cumulative probability exceeds the step's uniform number."""
     reset_seed, uniforms = episode_streams(seed, number, env.spec.max_episode_steps)
     obs, _ = env.reset(seed=reset_seed)
     for uniform in uniforms:
         with torch.no_grad():
-            probabilities = torch.softmax(agent.logits(torch.from_numpy(obs)), -1).tolist()
+            probabilities = torch.softmax(
+                agent.logits(torch.from_numpy(obs)), -1).tolist()
         action = sample_action(probabilities, float(uniform))
         next_obs, reward, terminated, truncated, _ = env.step(action)
         yield Transition(obs, action, float(reward), next_obs, terminated, truncated)
@@ -214,43 +245,55 @@ def run_episode(env: gym.Env, agent: ActorCritic, seed: int, number: int) -> Ite
 
 
 def ends_bootstrap(transition: Transition, terminal: str) -> bool:
-    """Whether V(s_{t+1}) counts as 0 (``quirks.terminal``): after a fall or the time limit (2019, "done"), after a
-    fall only ("terminated"), or never (the 2019 two-input agent)."""
-    return {"done": transition.terminated or transition.truncated, "terminated": transition.terminated,
-            "never": False}[terminal]
+    """Whether V(s_{t+1}) counts as 0 (``quirks.terminal``): after a fall or
+    the time limit (2019, "done"), after a fall only ("terminated"), or never
+    (the 2019 two-input agent)."""
+    return {"done": transition.terminated or transition.truncated,
+            "terminated": transition.terminated, "never": False}[terminal]
 
 
-def make_batch(transitions: list[Transition], spec: ExperimentSpec, returns: list[float] | None = None) -> Batch:
+def make_batch(transitions: list[Transition], spec: ExperimentSpec,
+               returns: list[float] | None = None) -> Batch:
     """The transitions as tensors, with their bootstrap mask."""
     return Batch(obs=torch.from_numpy(np.stack([t.obs for t in transitions])),
                  actions=torch.tensor([t.action for t in transitions]),
-                 rewards=torch.tensor([t.reward for t in transitions], dtype=torch.float32),
+                 rewards=torch.tensor([t.reward for t in transitions],
+                                      dtype=torch.float32),
                  next_obs=torch.from_numpy(np.stack([t.next_obs for t in transitions])),
-                 bootstrap_mask=torch.tensor([float(not ends_bootstrap(t, spec.quirks.terminal)) for t in transitions]),
-                 returns=None if returns is None else torch.tensor(returns, dtype=torch.float32))
+                 bootstrap_mask=torch.tensor(
+                     [float(not ends_bootstrap(t, spec.quirks.terminal))
+                      for t in transitions]),
+                 returns=(None if returns is None
+                          else torch.tensor(returns, dtype=torch.float32)))
 
 
 def collect_batch(env: gym.Env, agent: ActorCritic, spec: ExperimentSpec, seed: int,
                   first_episode: int) -> tuple[Batch, list[list[Transition]]]:
-    """Whole episodes, numbered from ``first_episode``, until they hold ``batch_size`` transitions; the episodes.
+    """Whole episodes, numbered from ``first_episode``, until they hold ``batch_size``
+    transitions; the episodes.
 
-    Monte-Carlo targets are computed on whole episodes; then (``quirks.cut_last_episode``) the last episode is cut
-    so that the batch holds exactly ``batch_size`` transitions, with the targets of the whole episode.
+    Monte-Carlo targets are computed on whole episodes; then (``quirks.cut_last_episode``)
+    the last episode is cut so that the batch holds exactly ``batch_size`` transitions,
+    with the targets of the whole episode.
     """
     episodes: list[list[Transition]] = []
     while sum(map(len, episodes)) < spec.batch_size:
-        episodes.append(list(run_episode(env, agent, seed, first_episode + len(episodes))))
+        episodes.append(
+            list(run_episode(env, agent, seed, first_episode + len(episodes))))
     transitions = [transition for episode in episodes for transition in episode]
     gamma = spec.gamma if spec.discounted else 1.0
-    returns = [g for episode in episodes for g in reward_to_go([t.reward for t in episode], gamma)]
+    returns = [g for episode in episodes
+               for g in reward_to_go([t.reward for t in episode], gamma)]
     if spec.quirks.cut_last_episode:
         transitions, returns = transitions[:spec.batch_size], returns[:spec.batch_size]
-    return make_batch(transitions, spec, returns if spec.target == "monte_carlo" else None), episodes
+    return make_batch(transitions, spec,
+                      returns if spec.target == "monte_carlo" else None), episodes
 
 
 def online_chunk(transitions: list[Transition], spec: ExperimentSpec) -> Batch:
-    """The online agent's steps since its last update. The 2019 bootstrap agent (``zero_bootstrap_at_chunk_end``)
-    took V(s_{t+1}) as 0 for a chunk's last transition, also where the chunk ended mid-episode."""
+    """The online agent's steps since its last update. The 2019 bootstrap agent
+    (``zero_bootstrap_at_chunk_end``) took V(s_{t+1}) as 0 for a chunk's last transition,
+    also where the chunk ended mid-episode."""
     batch = make_batch(transitions, spec)
     if spec.target == "bootstrap" and spec.quirks.zero_bootstrap_at_chunk_end:
         batch.bootstrap_mask[-1] = 0.0
@@ -258,10 +301,12 @@ def online_chunk(transitions: list[Transition], spec: ExperimentSpec) -> Batch:
 
 
 def critic_targets(agent: ActorCritic, batch: Batch, spec: ExperimentSpec) -> Tensor:
-    """y_t: the Monte-Carlo return G_t, or the bootstrap target r_t + gamma V(s_{t+1}) from the current critic."""
+    """y_t: the Monte-Carlo return G_t, or the bootstrap target r_t + gamma V(s_{t+1})
+    from the current critic."""
     if spec.target == "monte_carlo":
         return batch.returns
-    return bootstrap_targets(batch.rewards, agent.value(batch.next_obs), batch.bootstrap_mask, spec.gamma)
+    return bootstrap_targets(batch.rewards, agent.value(batch.next_obs),
+                             batch.bootstrap_mask, spec.gamma)
 
 
 def adam_step(optimizer: TF1Adam, loss: Tensor) -> Tensor:
@@ -275,15 +320,20 @@ def step_actor(agent: ActorCritic, optimizer: TF1Adam, batch: Batch, advantages:
                spec: ExperimentSpec) -> Tensor:
     """One Adam step on L_actor; returns the loss before the step."""
     if spec.quirks.normalize_advantage:  # standardised over the batch
-        advantages = (advantages - advantages.mean()) / (advantages.std(correction=0) + 1e-8)
-    return adam_step(optimizer, actor_loss(agent.logits(batch.obs), batch.actions, advantages))
+        advantages = ((advantages - advantages.mean())
+                      / (advantages.std(correction=0) + 1e-8))
+    return adam_step(optimizer,
+                     actor_loss(agent.logits(batch.obs), batch.actions, advantages))
 
 
-def fit_critic(agent: ActorCritic, optimizer: TF1Adam, batch: Batch, targets: Tensor, spec: ExperimentSpec) -> None:
-    """``critic_steps`` Adam steps on the critic loss; the targets stay fixed unless ``quirks.refresh_targets``."""
+def fit_critic(agent: ActorCritic, optimizer: TF1Adam, batch: Batch, targets: Tensor,
+               spec: ExperimentSpec) -> None:
+    """``critic_steps`` Adam steps on the critic loss; the targets stay fixed unless
+    ``quirks.refresh_targets``."""
     for step in range(spec.critic_steps):
         if spec.target == "two_input":
-            adam_step(optimizer, two_input_critic_loss(agent, batch, spec.gamma, spec.quirks.residual_gradient))
+            adam_step(optimizer, two_input_critic_loss(agent, batch, spec.gamma,
+                                                       spec.quirks.residual_gradient))
             continue
         if step > 0 and spec.quirks.refresh_targets:
             with torch.no_grad():
@@ -291,13 +341,15 @@ def fit_critic(agent: ActorCritic, optimizer: TF1Adam, batch: Batch, targets: Te
         adam_step(optimizer, critic_loss(agent.value(batch.obs), targets))
 
 
-def update(agent: ActorCritic, actor_optimizer: TF1Adam, critic_optimizer: TF1Adam, batch: Batch,
-           spec: ExperimentSpec) -> tuple[float, float]:
-    """One actor step and ``critic_steps`` critic steps on one batch; returns both losses measured before them.
+def update(agent: ActorCritic, actor_optimizer: TF1Adam, critic_optimizer: TF1Adam,
+           batch: Batch, spec: ExperimentSpec) -> tuple[float, float]:
+    """One actor step and ``critic_steps`` critic steps on one batch; returns both losses
+    measured before them.
 
-    ``actor_first`` (2019 batch and online agents): the actor's advantage uses the critic that saw the batch
-    collected, then the critic is fitted. ``critic_first`` (2019 two-input agent): the critic is fitted first, and
-    the actor's advantage uses the fitted critic.
+    ``actor_first`` (2019 batch and online agents): the actor's advantage uses the critic
+    that saw the batch collected, then the critic is fitted. ``critic_first`` (2019
+    two-input agent): the critic is fitted first, and the actor's advantage uses
+    the fitted critic.
     """
     with torch.no_grad():
         targets = critic_targets(agent, batch, spec)
@@ -308,25 +360,31 @@ def update(agent: ActorCritic, actor_optimizer: TF1Adam, critic_optimizer: TF1Ad
         fit_critic(agent, critic_optimizer, batch, targets, spec)
     else:
         with torch.no_grad():
-            logged_actor_loss = actor_loss(agent.logits(batch.obs), batch.actions, advantages)
+            logged_actor_loss = actor_loss(agent.logits(batch.obs),
+                                           batch.actions, advantages)
         fit_critic(agent, critic_optimizer, batch, targets, spec)
         with torch.no_grad():
-            advantages = advantage(critic_targets(agent, batch, spec), agent.value(batch.obs))
+            advantages = advantage(critic_targets(agent, batch, spec),
+                                   agent.value(batch.obs))
         step_actor(agent, actor_optimizer, batch, advantages, spec)
     return logged_actor_loss.item(), logged_critic_loss.item()
 
 
 class Log:
-    """What the 2019 code logged per epoch: the average return, both losses and the environment steps so far."""
+    """What the 2019 code logged per epoch: the average return, both losses and the
+    environment steps so far."""
 
     def __init__(self, spec: ExperimentSpec, seed: int) -> None:
-        self.spec, self.seed, self.started, self.diverged_at = spec, seed, time.perf_counter(), None
+        self.spec, self.seed, self.started, self.diverged_at = (
+            spec, seed, time.perf_counter(), None)
         self.average_return, self.actor_loss, self.critic_loss = [], [], []
         self.env_steps, self.episode_returns = [], []
 
-    def epoch(self, returns: list[float], losses: list[tuple[float, float]], steps: int) -> bool:
-        """Record an epoch: its episodes' returns and the means of its updates' (actor, critic) losses. False when
-        the run is over: after ``max_epoch`` epochs, or at a NaN or infinite loss (diverged; not recorded)."""
+    def epoch(self, returns: list[float], losses: list[tuple[float, float]],
+              steps: int) -> bool:
+        """Record an epoch: its episodes' returns and the means of its updates'
+        (actor, critic) losses. False when the run is over: after ``max_epoch`` epochs,
+        or at a NaN or infinite loss (diverged; not recorded)."""
         actor_loss, critic_loss = (sum(column) / len(losses) for column in zip(*losses))
         if not (math.isfinite(actor_loss) and math.isfinite(critic_loss)):
             self.diverged_at = len(self.average_return)
@@ -342,38 +400,49 @@ class Log:
         return RunResult(tag=self.spec.tag, spec_key=self.spec.key(), seed=self.seed,
                          average_return=self.average_return, actor_loss=self.actor_loss,
                          critic_loss=self.critic_loss, env_steps=self.env_steps,
-                         episode_returns=self.episode_returns, diverged_at=self.diverged_at,
-                         parameter_hash=RunResult.hash_parameters(flat_parameters(agent).numpy()),
+                         episode_returns=self.episode_returns,
+                         diverged_at=self.diverged_at,
+                         parameter_hash=RunResult.hash_parameters(
+                             flat_parameters(agent).numpy()),
                          wall_seconds=time.perf_counter() - self.started)
 
 
 def train_batch(spec: ExperimentSpec, seed: int) -> RunResult:
-    """Essay Algorithm 1: collect a batch of whole episodes with the current policy, then learn from it once."""
-    env, (agent, actor_optimizer, critic_optimizer), log = make_env(spec), make_agent(spec, seed), Log(spec, seed)
+    """Essay Algorithm 1: collect a batch of whole episodes with the current policy,
+    then learn from it once."""
+    env, (agent, actor_optimizer, critic_optimizer), log = (
+        make_env(spec), make_agent(spec, seed), Log(spec, seed))
     played, running = 0, True
     while running:
-        batch, episodes = collect_batch(env, agent, spec, seed, first_episode=played)  # 1. run the policy
+        # 1. run the policy
+        batch, episodes = collect_batch(env, agent, spec, seed, first_episode=played)
         played += len(episodes)
-        losses = update(agent, actor_optimizer, critic_optimizer, batch, spec)         # 2.-5. fit V, improve pi
-        running = log.epoch([sum(t.reward for t in episode) for episode in episodes], [losses],
-                            steps=sum(map(len, episodes)))
+        # 2.-5. fit V, improve pi
+        losses = update(agent, actor_optimizer, critic_optimizer, batch, spec)
+        running = log.epoch([sum(t.reward for t in episode) for episode in episodes],
+                            [losses], steps=sum(map(len, episodes)))
     return log.result(agent)
 
 
 def train_online(spec: ExperimentSpec, seed: int) -> RunResult:
-    """Essay Algorithm 2: learn while acting, from every ``batch_size`` steps and at every episode's end. An epoch
-    is ``stage_size`` episodes, a unit of logging only."""
-    env, (agent, actor_optimizer, critic_optimizer), log = make_env(spec), make_agent(spec, seed), Log(spec, seed)
+    """Essay Algorithm 2: learn while acting, from every ``batch_size`` steps and at every
+    episode's end. An epoch is ``stage_size`` episodes, a unit of logging only."""
+    env, (agent, actor_optimizer, critic_optimizer), log = (
+        make_env(spec), make_agent(spec, seed), Log(spec, seed))
     played, running = 0, True
     while running:
         returns, losses, steps = [], [], 0
         for _ in range(spec.stage_size):
             episode, chunk_start = [], 0
-            for transition in run_episode(env, agent, seed, played):                          # 1. take one step
+            # 1. take one step
+            for transition in run_episode(env, agent, seed, played):
                 episode.append(transition)
-                if len(episode) - chunk_start == spec.batch_size or transition.terminated or transition.truncated:
+                if (len(episode) - chunk_start == spec.batch_size or transition.terminated
+                        or transition.truncated):
                     chunk = online_chunk(episode[chunk_start:], spec)
-                    losses.append(update(agent, actor_optimizer, critic_optimizer, chunk, spec))  # 2.-5.
+                    # 2.-5.
+                    losses.append(update(agent, actor_optimizer, critic_optimizer,
+                                         chunk, spec))
                     chunk_start = len(episode)
             returns.append(sum(t.reward for t in episode))
             steps += len(episode)
@@ -383,7 +452,9 @@ def train_online(spec: ExperimentSpec, seed: int) -> RunResult:
 
 
 def train(spec: ExperimentSpec, seed: int) -> RunResult:
-    """One run of ``spec`` with ``seed``: what the engine computes for that seed, one step at a time."""
+    """One run of ``spec`` with ``seed``: what the engine computes for that seed,
+    one step at a time."""
     torch.set_num_threads(1)
-    torch.set_flush_denormal(True)  # values below 1e-38 count as 0, as in TensorFlow's CPU kernels and the engine
+    # values below 1e-38 count as 0, as in TensorFlow's CPU kernels and the engine
+    torch.set_flush_denormal(True)
     return (train_batch if spec.algorithm == "batch" else train_online)(spec, seed)

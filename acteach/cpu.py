@@ -1,24 +1,29 @@
-"""The CPU math path: the kernels a run is computed with, fixed so that Intel and AMD CPUs compute the same bits.
+"""The CPU math path: the kernels a run is computed with, fixed so that Intel and AMD CPUs
+compute the same bits.
 
-A floating-point sum depends on its order, and the libraries under torch and numpy choose their kernels, and with
-them the order, at run time from the CPU they find. Left alone, an AMD and an Intel machine, or an AVX-512 and an
-AVX2 one, round some sums differently, and a few hundred updates later the same spec and seed are two different
-runs. The pinned path fixes every choice to code that all x86-64 CPUs with AVX2 and FMA run alike:
+A floating-point sum depends on its order, and the libraries under torch and numpy choose
+their kernels, and with them the order, at run time from the CPU they find. Left alone,
+an AMD and an Intel machine, or an AVX-512 and an AVX2 one, round some sums differently,
+and a few hundred updates later the same spec and seed are two different runs. The pinned
+path fixes every choice to code that all x86-64 CPUs with AVX2 and FMA run alike:
 
-* **Matrix products** go through numpy's OpenBLAS held to its Haswell kernels (AVX2 and FMA), one thread
-  (:mod:`acteach.matmul`). torch's MKL is no use here: on AMD CPUs it takes its own code path whatever
-  ``MKL_CBWR=AVX2`` asks. What torch still multiplies through MKL (the readable agent's ``torch.nn`` layers)
-  runs on MKL's ``COMPATIBLE`` branch, the one MKL documents for equal results on Intel and compatible CPUs.
-* **Elementwise kernels**: ATen's dispatch is capped at AVX2, and numpy's at x86-64-v3 (AVX2, FMA), so an
-  AVX-512 CPU runs the code an AVX2-only CPU runs.
+* **Matrix products** go through numpy's OpenBLAS held to its Haswell kernels (AVX2
+  and FMA), one thread (:mod:`acteach.matmul`). torch's MKL is no use here: on AMD CPUs
+  it takes its own code path whatever ``MKL_CBWR=AVX2`` asks. What torch still multiplies
+  through MKL (the readable agent's ``torch.nn`` layers) runs on MKL's ``COMPATIBLE``
+  branch, the one MKL documents for equal results on Intel and compatible CPUs.
+* **Elementwise kernels**: ATen's dispatch is capped at AVX2, and numpy's at x86-64-v3
+  (AVX2, FMA), so an AVX-512 CPU runs the code an AVX2-only CPU runs.
 * **Threads**: one per process in every library; the runner starts one worker per core.
 
-Each variable must be set before its library loads, so the runner starts its workers with them, and importing
-acteach before torch and numpy sets them for the importing process. What counts is what the libraries report,
-not the variables: :func:`math_path` asks them, and a worker refuses to train on anything else.
+Each variable must be set before its library loads, so the runner starts its workers with
+them, and importing acteach before torch and numpy sets them for the importing process.
+What counts is what the libraries report, not the variables: :func:`math_path` asks them,
+and a worker refuses to train on anything else.
 
-The path exists on Linux x86-64 CPUs with AVX2 and FMA (Intel since Haswell, 2013; AMD since Zen, 2017). Elsewhere
-nothing is pinned: a run is still determined by its spec and seed, but its bits may not be the book's.
+The path exists on Linux x86-64 CPUs with AVX2 and FMA (Intel since Haswell, 2013;
+AMD since Zen, 2017). Elsewhere nothing is pinned: a run is still determined by its spec
+and seed, but its bits may not be the book's.
 """
 
 from __future__ import annotations
@@ -49,10 +54,11 @@ PINNED_PATH = {"aten": "AVX2", "blas": "OpenBLAS Haswell, 1 thread", "mkl": "COM
 
 CPUINFO = Path("/proc/cpuinfo")
 
-NUMPY_AVX512_BEFORE_2_3 = ("AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL "
-                           "AVX512_SPR")
-"""numpy's AVX-512 targets as numpy named them before 2.3 (Colab's numpy, for one): a name a numpy does not know
-only draws a warning, and the ones it knows are what must be switched off."""
+NUMPY_AVX512_BEFORE_2_3 = ("AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX "
+                           "AVX512_CLX AVX512_CNL AVX512_ICL AVX512_SPR")
+"""numpy's AVX-512 targets as numpy named them before 2.3 (Colab's numpy, for one):
+a name a numpy does not know only draws a warning, and the ones it knows are what must be
+switched off."""
 
 
 @functools.cache
@@ -61,14 +67,16 @@ def has_pinned_path() -> bool:
     if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
         return False
     try:
-        flags = next(line for line in CPUINFO.read_text().splitlines() if line.startswith("flags"))
+        flags = next(line for line in CPUINFO.read_text().splitlines()
+                     if line.startswith("flags"))
     except (OSError, StopIteration):
         return False
     return {"avx2", "fma"} <= set(flags.partition(":")[2].split())
 
 
 def worker_environment() -> dict[str, str]:
-    """The variables a training worker starts with here: the pinned path where the CPU has it, one thread always."""
+    """The variables a training worker starts with here: the pinned path where the CPU has
+    it, one thread always."""
     if not has_pinned_path():
         return dict(THREADS)
     environment = dict(PINNED_ENVIRONMENT)
@@ -89,15 +97,16 @@ def _numpy_version() -> tuple[int, int]:
 
 
 def pin_this_process() -> None:
-    """Set the pinning variables for this process unless the user set them (effective only before the libraries
-    load: import acteach first)."""
+    """Set the pinning variables for this process unless the user set them (effective only
+    before the libraries load: import acteach first)."""
     for name, value in worker_environment().items():
         os.environ.setdefault(name, value)
 
 
 @contextlib.contextmanager
 def pinned_environment() -> Iterator[None]:
-    """Within the block, processes started from here inherit :func:`worker_environment`."""
+    """Within the block, processes started from here inherit
+    :func:`worker_environment`."""
     environment = worker_environment()
     saved = {name: os.environ.get(name) for name in environment}
     os.environ.update(environment)
@@ -112,12 +121,13 @@ def pinned_environment() -> Iterator[None]:
 
 
 def math_path() -> dict[str, str]:
-    """What this process's libraries report they compute with: ATen's instruction set, numpy's BLAS with its kernel
-    set and threads, MKL's reproducibility branch (``"none"`` without MKL) and whether numpy uses AVX-512."""
+    """What this process's libraries report they compute with: ATen's instruction set,
+    numpy's BLAS with its kernel set and threads, MKL's reproducibility branch (``"none"``
+    without MKL) and whether numpy uses AVX-512."""
     import torch
 
-    return {"aten": torch.backends.cpu.get_cpu_capability(), "blas": _numpy_blas(), "mkl": _mkl_branch(),
-            "numpy_simd": _numpy_simd()}
+    return {"aten": torch.backends.cpu.get_cpu_capability(), "blas": _numpy_blas(),
+            "mkl": _mkl_branch(), "numpy_simd": _numpy_simd()}
 
 
 def is_pinned() -> bool:
@@ -159,14 +169,16 @@ def _openblas() -> ctypes.CDLL | None:
 
     folder = Path(numpy.__file__).resolve().parent.parent / "numpy.libs"
     for path in sorted(folder.glob("*openblas*")):
-        library = ctypes.CDLL(str(path))  # already loaded by numpy: this returns the same library
+        # already loaded by numpy: this returns the same library
+        library = ctypes.CDLL(str(path))
         if _openblas_naming(library) is not None:
             return library
     return None
 
 
 def _openblas_naming(library: ctypes.CDLL) -> tuple[str, str] | None:
-    """The prefix and suffix of the library's exported names (scipy-openblas renames them)."""
+    """The prefix and suffix of the library's exported names (scipy-openblas
+    renames them)."""
     for prefix, suffix in (("scipy_", "64_"), ("scipy_", ""), ("", "64_"), ("", "")):
         if hasattr(library, f"{prefix}openblas_get_corename{suffix}"):
             return prefix, suffix
@@ -175,8 +187,9 @@ def _openblas_naming(library: ctypes.CDLL) -> tuple[str, str] | None:
 
 @functools.cache
 def _mkl_branch() -> str:
-    """MKL's reproducibility branch as MKL itself reports it in its verbose log (it falls back to AUTO where it
-    does not support the branch asked for), or ``"none"`` where torch has no MKL."""
+    """MKL's reproducibility branch as MKL itself reports it in its verbose log (it falls
+    back to AUTO where it does not support the branch asked for), or ``"none"`` where
+    torch has no MKL."""
     import torch
 
     if not torch.backends.mkl.is_available():
@@ -195,16 +208,18 @@ def _mkl_branch() -> str:
             os.close(saved)
         log.seek(0)
         words = log.read().decode(errors="replace").split()
-    return next((word.removeprefix("CNR:").split(",")[0] for word in words if word.startswith("CNR:")), "unknown")
+    return next((word.removeprefix("CNR:").split(",")[0] for word in words
+                 if word.startswith("CNR:")), "unknown")
 
 
 def _numpy_simd() -> str:
-    """Whether numpy dispatches to any of its AVX-512 targets here (``X86_V4`` and beyond, or ``AVX512*`` before
-    numpy 2.3)."""
+    """Whether numpy dispatches to any of its AVX-512 targets here (``X86_V4`` and beyond,
+    or ``AVX512*`` before numpy 2.3)."""
     try:
         from numpy._core import _multiarray_umath as umath
     except ImportError:  # numpy < 2
         from numpy.core import _multiarray_umath as umath
-    enabled = [target for target in umath.__cpu_dispatch__ if umath.__cpu_features__.get(target)]
+    enabled = [target for target in umath.__cpu_dispatch__
+               if umath.__cpu_features__.get(target)]
     wide = [target for target in enabled if target.startswith(("AVX512", "X86_V4"))]
     return "with AVX-512" if wide else "without AVX-512"

@@ -1,9 +1,10 @@
 """The runs of one spec training side by side, one *lane* each, behind one object.
 
-Every tensor of the agent has a leading lane axis (see :mod:`acteach.networks`), so one operation does the
-arithmetic of every run. :class:`Lanes` keeps what belongs to each lane: its seed, its share of the agent and of
-the player's CartPoles, the epoch being logged and the run's log. Lanes never mix: lane i's numbers depend on lane
-i's data alone, so a run computes the same bits whichever runs share its process.
+Every tensor of the agent has a leading lane axis (see :mod:`acteach.networks`), so one
+operation does the arithmetic of every run. :class:`Lanes` keeps what belongs to each
+lane: its seed, its share of the agent and of the player's CartPoles, the epoch being
+logged and the run's log. Lanes never mix: lane i's numbers depend on lane i's data alone,
+so a run computes the same bits whichever runs share its process.
 """
 
 from __future__ import annotations
@@ -24,21 +25,27 @@ from .specs import ExperimentSpec
 EpochCallback = Callable[[int], None]
 
 
-def make_agent(spec: ExperimentSpec, seeds: Sequence[int]) -> tuple[ActorCritic, Adam, Adam]:
-    """Networks initialised from each run's seed (lane i from ``seeds[i]``), and the actor's and the critic's Adam
-    (2019 behaviour: see the appendix *What the 2019 code did*)."""
-    net = ActorCritic(spec, OBSERVATION_SIZE, ACTION_COUNT, [network_seed(seed) for seed in seeds])
+def make_agent(spec: ExperimentSpec,
+               seeds: Sequence[int]) -> tuple[ActorCritic, Adam, Adam]:
+    """Networks initialised from each run's seed (lane i from ``seeds[i]``), and the
+    actor's and the critic's Adam (2019 behaviour: see the appendix
+    *What the 2019 code did*)."""
+    net = ActorCritic(spec, OBSERVATION_SIZE, ACTION_COUNT,
+                      [network_seed(seed) for seed in seeds])
     return net, actor_optimizer(net, spec), critic_optimizer(net, spec)
 
 
-def keep_lanes(spec: ExperimentSpec, net: ActorCritic, actor_opt: Adam, critic_opt: Adam, lanes: Sequence[int],
+def keep_lanes(spec: ExperimentSpec, net: ActorCritic, actor_opt: Adam, critic_opt: Adam,
+               lanes: Sequence[int],
                seeds: Sequence[int]) -> tuple[ActorCritic, Adam, Adam]:
-    """The agent of the lanes ``lanes`` only (indices; their runs' seeds are ``seeds``): their parameters and both
-    optimisers' state, unchanged. Every kept lane then goes on bit for bit as before."""
+    """The agent of the lanes ``lanes`` only (indices; their runs' seeds are ``seeds``):
+    their parameters and both optimisers' state, unchanged. Every kept lane then goes
+    on bit for bit as before."""
     kept, kept_actor, kept_critic = make_agent(spec, seeds)
     kept.parameters.copy_(net.select_lanes(net.parameters, lanes))
-    for old, new, part, kept_part in ((actor_opt, kept_actor, net.actor_slice, kept.actor_slice),
-                                      (critic_opt, kept_critic, net.critic_slice, kept.critic_slice)):
+    for old, new, part, kept_part in (
+            (actor_opt, kept_actor, net.actor_slice, kept.actor_slice),
+            (critic_opt, kept_critic, net.critic_slice, kept.critic_slice)):
         for moment in ("m", "v"):
             whole = torch.zeros_like(net.parameters)
             whole[part] = getattr(old, moment)
@@ -48,11 +55,13 @@ def keep_lanes(spec: ExperimentSpec, net: ActorCritic, actor_opt: Adam, critic_o
 
 
 class Lanes:
-    """One spec's runs, one per seed, trained together: the agent, the player and each run's log.
+    """One spec's runs, one per seed, trained together: the agent, the player and each
+    run's log.
 
-    With a single seed, a spare lane runs the same seed beside it: a batch of one matrix takes another path through
-    the BLAS library, and a run must compute the same alone or beside others. A run that has finished gives up its
-    lane (one finished lane stays beside a last runner, for the same reason), so the runs still learning no longer
+    With a single seed, a spare lane runs the same seed beside it: a batch of one matrix
+    takes another path through the BLAS library, and a run must compute the same alone
+    or beside others. A run that has finished gives up its lane (one finished lane stays
+    beside a last runner, for the same reason), so the runs still learning no longer
     carry it.
     """
 
@@ -71,9 +80,12 @@ class Lanes:
         self._results = self.logs[:len(seeds)]
         count = len(self.seeds)
         self._running = np.ones(count, dtype=bool)
-        self._played = np.zeros(count, dtype=np.int64)       # batch: episodes played so far
-        self._chunk_starts = np.zeros(count, dtype=np.int64)  # online: where the lane's current chunk starts
-        # The epoch being logged: its episodes' returns and steps, and the sum and count of its update losses.
+        # batch: episodes played so far
+        self._played = np.zeros(count, dtype=np.int64)
+        # online: where the lane's current chunk starts
+        self._chunk_starts = np.zeros(count, dtype=np.int64)
+        # The epoch being logged: its episodes' returns and steps, and the sum and count
+        # of its update losses.
         self._returns: list[list[float]] = [[] for _ in range(count)]
         self._steps = np.zeros(count, dtype=np.int64)
         self._loss_sums = np.zeros((count, 2))
@@ -94,11 +106,15 @@ class Lanes:
         return [log.result() for log in self._results]
 
     def collect_batch(self) -> tuple[Transitions, list[list[Episode]]]:
-        """Batch agent: each lane's next batch of whole episodes, played with its current policy."""
-        return collect_batches(self.net, self.player, self.spec, self.seeds, self._played.tolist())
+        """Batch agent: each lane's next batch of whole episodes, played with its
+        current policy."""
+        return collect_batches(self.net, self.player, self.spec, self.seeds,
+                               self._played.tolist())
 
-    def log_batch(self, episodes: list[list[Episode]], actor_losses: list[float], critic_losses: list[float]) -> None:
-        """Batch agent: the update on the batch of ``episodes`` closes an epoch of every running lane."""
+    def log_batch(self, episodes: list[list[Episode]], actor_losses: list[float],
+                  critic_losses: list[float]) -> None:
+        """Batch agent: the update on the batch of ``episodes`` closes an epoch of every
+        running lane."""
         self._add_losses(actor_losses, critic_losses)
         self._played += [len(lane_episodes) for lane_episodes in episodes]
         for lane in np.flatnonzero(self._running).tolist():
@@ -109,10 +125,13 @@ class Lanes:
         self._drop_finished()
 
     def play_chunk(self) -> Transitions:
-        """Online agent: every running lane steps until its chunk holds ``batch_size`` transitions or its episode
-        ends; a lane whose episode ended at the last update first starts the next one."""
+        """Online agent: every running lane steps until its chunk holds ``batch_size``
+        transitions or its episode ends; a lane whose episode ended at the last update
+        first starts the next one."""
         player = self.player
-        for lane in np.flatnonzero(self._running & ((player.number < 0) | player.terminated | player.truncated)):
+        for lane in np.flatnonzero(
+                self._running & ((player.number < 0) | player.terminated
+                                 | player.truncated)):
             player.start(lane, self.seeds[lane], int(player.number[lane]) + 1)
             self._chunk_starts[lane] = 0
         moving = np.flatnonzero(self._running).tolist()
@@ -125,12 +144,14 @@ class Lanes:
         return player.chunks(self._chunk_starts, self._running, self.spec)
 
     def log_chunk(self, actor_losses: list[float], critic_losses: list[float]) -> None:
-        """Online agent: after the update on the chunks, the next chunk of each lane starts where this one ended;
-        an epoch closes with its ``stage_size``-th episode."""
+        """Online agent: after the update on the chunks, the next chunk
+        of each lane starts where this one ended; an epoch closes with its
+        ``stage_size``-th episode."""
         player = self.player
         self._add_losses(actor_losses, critic_losses)
         self._chunk_starts = np.where(self._running, player.length, self._chunk_starts)
-        for lane in np.flatnonzero(self._running & (player.terminated | player.truncated)).tolist():
+        for lane in np.flatnonzero(
+                self._running & (player.terminated | player.truncated)).tolist():
             length = int(player.length[lane])
             self._returns[lane].append(float(player.rewards[lane, :length].sum()))
             self._steps[lane] += length
@@ -139,41 +160,48 @@ class Lanes:
         self._drop_finished()
 
     def _add_losses(self, actor_losses: list[float], critic_losses: list[float]) -> None:
-        """Sum each running lane's losses in float64, update after update: the same bits as Python's ``sum``."""
+        """Sum each running lane's losses in float64, update after update: the same bits
+        as Python's ``sum``."""
         losses = np.array([actor_losses, critic_losses]).T
         self._loss_sums[self._running] += losses[self._running]
         self._updates += self._running
 
     def _close_epoch(self, lane: int) -> None:
-        """Log the lane's epoch (its losses are the mean over its updates) and start the next one."""
+        """Log the lane's epoch (its losses are the mean over its updates) and start
+        the next one."""
         actor_loss, critic_loss = (self._loss_sums[lane] / self._updates[lane]).tolist()
-        self.logs[lane].epoch(self._returns[lane], actor_loss, critic_loss, int(self._steps[lane]), self.net, lane)
+        self.logs[lane].epoch(self._returns[lane], actor_loss, critic_loss,
+                              int(self._steps[lane]), self.net, lane)
         self._running[lane] = self.logs[lane].running
         self._returns[lane] = []
         self._steps[lane] = self._updates[lane] = 0
         self._loss_sums[lane] = 0.0
 
     def _drop_finished(self) -> None:
-        """Give up the lanes of finished runs, keeping a finished one beside a last runner."""
+        """Give up the lanes of finished runs, keeping a finished one beside
+        a last runner."""
         keep = np.flatnonzero(self._running).tolist()
         if len(keep) == 1:
             keep = sorted(keep + [int(np.flatnonzero(~self._running)[0])])
         if not keep or len(keep) == len(self.seeds):
             return
         self.seeds = [self.seeds[lane] for lane in keep]
-        self.net, self.actor_opt, self.critic_opt = keep_lanes(self.spec, *self.agent, keep, self.seeds)
+        self.net, self.actor_opt, self.critic_opt = keep_lanes(self.spec, *self.agent,
+                                                               keep, self.seeds)
         self.player.keep_lanes(keep)
         self.logs = [self.logs[lane] for lane in keep]
         self._returns = [self._returns[lane] for lane in keep]
-        for name in ("_running", "_played", "_chunk_starts", "_steps", "_loss_sums", "_updates"):
+        for name in ("_running", "_played", "_chunk_starts", "_steps",
+                     "_loss_sums", "_updates"):
             setattr(self, name, getattr(self, name)[keep])
 
 
 class RunLog:
-    """One run's per-epoch metrics as the 2019 code logged them (2019 behaviour: see the appendix *What the 2019
-    code did*), and divergence detection."""
+    """One run's per-epoch metrics as the 2019 code logged them (2019 behaviour:
+    see the appendix *What the 2019 code did*), and divergence detection."""
 
-    def __init__(self, spec: ExperimentSpec, seed: int, on_epoch: EpochCallback | None = None) -> None:
+    def __init__(self, spec: ExperimentSpec, seed: int,
+                 on_epoch: EpochCallback | None = None) -> None:
         self.spec, self.seed, self.on_epoch = spec, seed, on_epoch
         self.average_return: list[float] = []
         self.actor_loss: list[float] = []
@@ -193,10 +221,10 @@ class RunLog:
     def epochs(self) -> int:
         return len(self.average_return)
 
-    def epoch(self, returns: list[float], actor_loss: float, critic_loss: float, steps: int, net: ActorCritic,
-              lane: int) -> None:
-        """Record one epoch (its episodes' returns, its mean losses); a NaN or infinite loss marks the run diverged
-        and stops it."""
+    def epoch(self, returns: list[float], actor_loss: float, critic_loss: float,
+              steps: int, net: ActorCritic, lane: int) -> None:
+        """Record one epoch (its episodes' returns, its mean losses); a NaN or infinite
+        loss marks the run diverged and stops it."""
         if not (math.isfinite(actor_loss) and math.isfinite(critic_loss)):
             self.diverged_at = self.epochs
             self._progress(self.spec.max_epoch - self.epochs)
@@ -218,7 +246,8 @@ class RunLog:
     def stop(self, net: ActorCritic, lane: int) -> None:
         """The run is over: keep its final parameters' hash."""
         if self.running:
-            self.parameter_hash = RunResult.hash_parameters(net.by_lane(net.parameters)[lane].numpy())
+            self.parameter_hash = RunResult.hash_parameters(
+                net.by_lane(net.parameters)[lane].numpy())
             self.wall_seconds = time.perf_counter() - self.started
 
     def result(self) -> RunResult:
@@ -228,5 +257,6 @@ class RunLog:
         return RunResult(tag=self.spec.tag, spec_key=self.spec.key(), seed=self.seed,
                          average_return=self.average_return, actor_loss=self.actor_loss,
                          critic_loss=self.critic_loss, env_steps=self.env_steps,
-                         episode_returns=self.episode_returns, diverged_at=self.diverged_at,
-                         parameter_hash=self.parameter_hash, wall_seconds=self.wall_seconds)
+                         episode_returns=self.episode_returns,
+                         diverged_at=self.diverged_at, parameter_hash=self.parameter_hash,
+                         wall_seconds=self.wall_seconds)

@@ -1,12 +1,14 @@
-"""The record of one run: what training produces and the cache stores, and the measures read off it.
+"""The record of one run: what training produces and the cache stores, and the measures
+read off it.
 
-A run's metrics are the four the 2019 code logged once per epoch: the average return of the epoch's episodes, the
-actor loss and the critic loss, and the cumulative number of environment steps. Each loss is measured just before
-the update it drives: the batch agent makes one update per epoch, the online agent many, and its epoch logs their
-mean. The measures follow CartPole-v0's definition of solved: an average return of 195.
+A run's metrics are the four the 2019 code logged once per epoch: the average return
+of the epoch's episodes, the actor loss and the critic loss, and the cumulative number
+of environment steps. Each loss is measured just before the update it drives: the batch
+agent makes one update per epoch, the online agent many, and its epoch logs their mean.
+The measures follow CartPole-v0's definition of solved: an average return of 195.
 
-Training imports this module, so it is part of the code whose hash keys the results cache; summaries over many
-runs live in :mod:`acteach.results`, which training does not import.
+Training imports this module, so it is part of the code whose hash keys the results cache;
+summaries over many runs live in :mod:`acteach.results`, which training does not import.
 """
 
 from __future__ import annotations
@@ -25,8 +27,9 @@ FINAL_EPOCHS = 5
 """A run's final return is the mean average return of its last 5 epochs."""
 
 CONSTANT_ACTION_RETURN = 11.0
-"""The longest episode a constant action can give: pushing the cart the same way at every step, CartPole-v0 falls
-after 8 to 11 steps from any of its start states (9.35 on average over 20 000 of them)."""
+"""The longest episode a constant action can give: pushing the cart the same way at every
+step, CartPole-v0 falls after 8 to 11 steps from any of its start states (9.35 on average
+over 20 000 of them)."""
 
 
 @dataclass
@@ -42,14 +45,15 @@ class RunResult:
     env_steps: list[int]
     episode_returns: list[float]
     diverged_at: int | None
-    """The epoch in which a loss became NaN or infinite (training stopped there), or None."""
+    """The epoch in which a loss became NaN or infinite (training stopped there),
+    or None."""
     parameter_hash: str
     """SHA-256 of the final parameters' bytes."""
     wall_seconds: float = field(default=0.0, compare=False)
     """How long the run took; not part of :meth:`result_hash`."""
     replayed: bool = field(default=False, compare=False)
-    """Taken from the book's stored results (:mod:`acteach.store`) instead of trained; not part of
-    :meth:`to_dict` or :meth:`result_hash`."""
+    """Taken from the book's stored results (:mod:`acteach.store`) instead of trained;
+    not part of :meth:`to_dict` or :meth:`result_hash`."""
 
     @staticmethod
     def hash_parameters(parameters: np.ndarray) -> str:
@@ -69,7 +73,8 @@ class RunResult:
         return cls(**{name: data[name] for name in names if name in data})
 
     def result_hash(self) -> str:
-        """SHA-256 of everything the run computed (metrics bit for bit, final parameters), not of its timing."""
+        """SHA-256 of everything the run computed (metrics bit for bit, final parameters),
+        not of its timing."""
         data = self.to_dict()
         data.pop("wall_seconds")
         for name in ("average_return", "actor_loss", "critic_loss", "episode_returns"):
@@ -81,32 +86,38 @@ class RunResult:
         return len(self.average_return)
 
     def final_return(self) -> float:
-        """Mean average return over the last :data:`FINAL_EPOCHS` epochs (NaN for a run with no epoch)."""
+        """Mean average return over the last :data:`FINAL_EPOCHS` epochs (NaN for a run
+        with no epoch)."""
         tail = self.average_return[-FINAL_EPOCHS:]
         return sum(tail) / len(tail) if tail else math.nan
 
     def solved(self) -> bool:
-        """Success as the book counts it: the final return reaches 195 and the run did not diverge."""
+        """Success as the book counts it: the final return reaches 195 and the run did
+        not diverge."""
         return self.diverged_at is None and self.final_return() >= SOLVED
 
     def epochs_to_solve(self) -> int | None:
-        """Number of epochs until an epoch's average return first reached 195 (1-based), or None."""
+        """Number of epochs until an epoch's average return first reached 195 (1-based),
+        or None."""
         for epoch, value in enumerate(self.average_return, start=1):
             if value >= SOLVED:
                 return epoch
         return None
 
     def return_at_steps(self, steps: int) -> float | None:
-        """The average return of the epoch in which the run's environment steps reached ``steps``, or None."""
-        return next((value for value, total in zip(self.average_return, self.env_steps) if total >= steps), None)
+        """The average return of the epoch in which the run's environment steps reached
+        ``steps``, or None."""
+        return next((value for value, total in zip(self.average_return, self.env_steps)
+                     if total >= steps), None)
 
     def collapsed_at(self) -> int | None:
         """The epoch (1-based) from which the run has *collapsed*, or None.
 
-        A run has collapsed when its policy has fallen to what a constant action achieves and stays there: from
-        that epoch to the end of training, at least the last :data:`FINAL_EPOCHS` epochs, no epoch's average
-        return exceeds :data:`CONSTANT_ACTION_RETURN`. (A policy that prefers one action this strongly is nearly
-        deterministic, so its gradient is nearly zero and it rarely escapes.)
+        A run has collapsed when its policy has fallen to what a constant action
+        achieves and stays there: from that epoch to the end of training, at least
+        the last :data:`FINAL_EPOCHS` epochs, no epoch's average return exceeds
+        :data:`CONSTANT_ACTION_RETURN`. (A policy that prefers one action this strongly is
+        nearly deterministic, so its gradient is nearly zero and it rarely escapes.)
         """
         start = len(self.average_return)
         while start > 0 and self.average_return[start - 1] <= CONSTANT_ACTION_RETURN:
@@ -114,13 +125,16 @@ class RunResult:
         return start + 1 if len(self.average_return) - start >= FINAL_EPOCHS else None
 
     def area_under_curve(self) -> float:
-        """The mean over epochs of the average return: the area under the learning curve per epoch, which is
-        comparable between experiments of different lengths (NaN for a run with no epoch)."""
-        return sum(self.average_return) / len(self.average_return) if self.average_return else math.nan
+        """The mean over epochs of the average return: the area under the learning curve
+        per epoch, which is comparable between experiments of different lengths (NaN for
+        a run with no epoch)."""
+        return (sum(self.average_return) / len(self.average_return) if self.average_return
+                else math.nan)
 
     def after_solving(self) -> tuple[int, int, float] | None:
-        """From the first epoch at or above 195 to the end: the epochs at or above 195, all those epochs, and the
-        lowest average return among them; None for a run that never reached 195."""
+        """From the first epoch at or above 195 to the end: the epochs at or above 195,
+        all those epochs, and the lowest average return among them; None for a run that
+        never reached 195."""
         first = self.epochs_to_solve()
         if first is None:
             return None

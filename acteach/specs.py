@@ -1,8 +1,10 @@
-"""Experiment specifications: the essay's eight CartPole-v0 experiments as immutable, validated values.
+"""Experiment specifications: the essay's eight CartPole-v0 experiments as immutable,
+validated values.
 
-A spec says everything that determines a run except the seed. Hyperparameters are the ones the 2019 runs
-recorded in their ``config.txt`` files; the essay prints the same numbers. The 2019 code's behaviours that a
-careful reimplementation might "fix" are collected in :class:`Quirks`, whose defaults reproduce the 2019 runs.
+A spec says everything that determines a run except the seed. Hyperparameters are the ones
+the 2019 runs recorded in their ``config.txt`` files; the essay prints the same numbers.
+The 2019 code's behaviours that a careful reimplementation might "fix" are collected
+in :class:`Quirks`, whose defaults reproduce the 2019 runs.
 """
 
 from __future__ import annotations
@@ -30,44 +32,51 @@ INITS = ("glorot_uniform", "he_normal")
 
 @dataclass(frozen=True)
 class Quirks:
-    """Behaviours of the 2019 code that are choices, some of them bugs (2019 behaviour: see the appendix *What the
-    2019 code did*, which shows where each one sits in the 2019 source).
+    """Behaviours of the 2019 code that are choices, some of them bugs (2019 behaviour:
+    see the appendix *What the 2019 code did*, which shows where each one sits in the
+    2019 source).
 
-    Every default is the 2019 value, so a spec reproduces the published runs; each field names the corrected
-    value, which later chapters switch on one at a time.
+    Every default is the 2019 value, so a spec reproduces the published runs; each field
+    names the corrected value, which later chapters switch on one at a time.
     """
 
     zero_bootstrap_at_chunk_end: bool = True
-    """Online bootstrap agents: the last transition of every chunk bootstraps from 0, even
-    when the chunk ends mid-episode because it reached ``batch_size`` transitions. Corrected: ``False``, the chunk's
-    last transition bootstraps from V(s') unless the episode ended there."""
+    """Online bootstrap agents: the last transition of every chunk bootstraps from 0,
+    even when the chunk ends mid-episode because it reached ``batch_size`` transitions.
+    Corrected: ``False``, the chunk's last transition bootstraps from V(s') unless
+    the episode ended there."""
 
     terminal: Literal["done", "terminated", "never"] = "done"
-    """What stops bootstrapping. ``"done"``: a pole fall *and* the 200-step time limit, as the
-    batch and online agents did. ``"never"``: V(s') is used even after a fall, as the two-input agent did.
-    Corrected: ``"terminated"``, gymnasium's distinction: only a real termination has value 0."""
+    """What stops bootstrapping. ``"done"``: a pole fall *and* the 200-step time limit,
+    as the batch and online agents did. ``"never"``: V(s') is used even after a fall,
+    as the two-input agent did. Corrected: ``"terminated"``, gymnasium's distinction:
+    only a real termination has value 0."""
 
     residual_gradient: bool = False
-    """Two-input critic only: the critic loss (r + gamma V(s') - V(s))^2 is differentiated through
-    V(s') as well (a residual-gradient TD loss). The 2019 OSTWO-H did this; the semi-gradient ``False`` is the
-    textbook choice."""
+    """Two-input critic only: the critic loss (r + gamma V(s') - V(s))^2 is differentiated
+    through V(s') as well (a residual-gradient TD loss). The 2019 OSTWO-H did this;
+    the semi-gradient ``False`` is the textbook choice."""
 
     update_order: Literal["actor_first", "critic_first"] = "actor_first"
-    """The batch and online agents step the actor with the pre-update critic, then fit the
-    critic; the two-input agent fits the critic first and the actor then uses the updated critic."""
+    """The batch and online agents step the actor with the pre-update critic,
+    then fit the critic; the two-input agent fits the critic first and the actor then uses
+    the updated critic."""
 
     value_head: Literal["logits", "hidden"] = "logits"
-    """Shared network only: the value is a linear unit on the two action logits, so the critic loss
-    moves the policy's logits layer. Corrected: ``"hidden"``, the value head sits on the last hidden layer."""
+    """Shared network only: the value is a linear unit on the two action logits,
+    so the critic loss moves the policy's logits layer. Corrected: ``"hidden"``,
+    the value head sits on the last hidden layer."""
 
     cut_last_episode: bool = True
-    """Batch agent only: episodes run to their end, their targets are computed on the whole episode,
-    then the last one is cut so that the batch holds exactly ``batch_size`` transitions. Corrected: ``False``,
-    the batch keeps every transition of every episode it started."""
+    """Batch agent only: episodes run to their end, their targets are computed on the
+    whole episode, then the last one is cut so that the batch holds exactly ``batch_size``
+    transitions. Corrected: ``False``, the batch keeps every transition of every episode
+    it started."""
 
     refresh_targets: bool = False
-    """Bootstrap targets only: the targets r + gamma V(s') are computed once and kept fixed over the
-    ``critic_steps`` critic updates. ``True`` recomputes them with the current critic before every step."""
+    """Bootstrap targets only: the targets r + gamma V(s') are computed once and kept
+    fixed over the ``critic_steps`` critic updates. ``True`` recomputes them with the
+    current critic before every step."""
 
     normalize_advantage: bool = False
     """The advantage is used as it is. ``True`` standardises it over the (mini)batch."""
@@ -76,29 +85,34 @@ class Quirks:
     """TensorFlow's default negative slope; PyTorch's default is 0.01."""
 
     init: Literal["glorot_uniform", "he_normal"] = "glorot_uniform"
-    """Kernel initialisation at run time (Glorot-uniform, zero bias). The 2019 repository's later HEAD
-    uses He-normal, which did not produce the published runs."""
+    """Kernel initialisation at run time (Glorot-uniform, zero bias). The 2019
+    repository's later HEAD uses He-normal, which did not produce the published runs."""
 
     def validate(self) -> None:
         _require_choice("quirks.terminal", self.terminal, TERMINALS)
         _require_choice("quirks.update_order", self.update_order, UPDATE_ORDERS)
         _require_choice("quirks.value_head", self.value_head, VALUE_HEADS)
         _require_choice("quirks.init", self.init, INITS)
-        for name in ("zero_bootstrap_at_chunk_end", "residual_gradient", "cut_last_episode",
-                     "refresh_targets", "normalize_advantage"):
+        for name in ("zero_bootstrap_at_chunk_end", "residual_gradient",
+                     "cut_last_episode", "refresh_targets", "normalize_advantage"):
             if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"quirks.{name} must be a bool, got {getattr(self, name)!r}")
+                raise ValueError(f"quirks.{name} must be a bool, "
+                                 f"got {getattr(self, name)!r}")
         if not 0.0 < self.leaky_relu_slope < 1.0:
-            raise ValueError(f"quirks.leaky_relu_slope must be in (0, 1), got {self.leaky_relu_slope!r}")
+            raise ValueError("quirks.leaky_relu_slope must be in (0, 1), "
+                             f"got {self.leaky_relu_slope!r}")
 
 
-TWO_INPUT_2019 = Quirks(terminal="never", residual_gradient=True, update_order="critic_first")
-"""The two-input agent's own 2019 behaviour: no terminal mask, residual gradient, critic before actor (2019
-behaviour: see the appendix *What the 2019 code did*)."""
+TWO_INPUT_2019 = Quirks(terminal="never", residual_gradient=True,
+                        update_order="critic_first")
+"""The two-input agent's own 2019 behaviour: no terminal mask, residual gradient,
+critic before actor (2019 behaviour: see the appendix *What the 2019 code did*)."""
 
-CORRECTED = Quirks(zero_bootstrap_at_chunk_end=False, terminal="terminated", residual_gradient=False,
-                   update_order="actor_first", value_head="hidden", cut_last_episode=False)
-"""Every bug fixed, every design choice of the 2019 code kept (fixed targets, actor first, no normalisation)."""
+CORRECTED = Quirks(zero_bootstrap_at_chunk_end=False, terminal="terminated",
+                   residual_gradient=False, update_order="actor_first",
+                   value_head="hidden", cut_last_episode=False)
+"""Every bug fixed, every design choice of the 2019 code kept (fixed targets, actor first,
+no normalisation)."""
 
 
 @dataclass(frozen=True)
@@ -115,25 +129,28 @@ class ExperimentSpec:
     """One line saying what the experiment is."""
 
     algorithm: Algorithm
-    """``"batch"`` (essay Algorithm 1: collect, then learn) or ``"online"`` (Algorithm 2: learn while acting)."""
+    """``"batch"`` (essay Algorithm 1: collect, then learn) or ``"online"``
+    (Algorithm 2: learn while acting)."""
 
     network: Network
-    """``"split"`` actor and critic, one ``"shared"`` network, or ``"shared_lower"``: split heads on a shared
-    first hidden layer."""
+    """``"split"`` actor and critic, one ``"shared"`` network, or ``"shared_lower"``:
+    split heads on a shared first hidden layer."""
 
     target: Target
-    """Critic target: ``"monte_carlo"`` reward-to-go, ``"bootstrap"`` r + gamma V(s') computed from stored
-    values, or ``"two_input"``: the critic is evaluated on s and s' inside one computation."""
+    """Critic target: ``"monte_carlo"`` reward-to-go, ``"bootstrap"`` r + gamma V(s')
+    computed from stored values, or ``"two_input"``: the critic is evaluated on s and s'
+    inside one computation."""
 
     gamma: float
     """Discount factor (2019: ``discout_factor``)."""
 
     batch_size: int
-    """Batch: exact number of transitions per epoch. Online: chunk size, the number of steps between updates
-    (2019: ``batch_size_in_ts``)."""
+    """Batch: exact number of transitions per epoch. Online: chunk size, the number
+    of steps between updates (2019: ``batch_size_in_ts``)."""
 
     max_epoch: int
-    """Batch: number of collect-and-learn cycles. Online: number of stages of ``stage_size`` episodes."""
+    """Batch: number of collect-and-learn cycles. Online: number of stages of
+    ``stage_size`` episodes."""
 
     actor_lr: float
     """Adam learning rate of the actor (2019: ``learning_rate``)."""
@@ -142,10 +159,12 @@ class ExperimentSpec:
     """Adam learning rate of the critic (2019: ``critic_learning_rate``)."""
 
     critic_steps: int
-    """Critic updates per actor update, on the same data with fixed targets (2019: ``critique_loop_len``)."""
+    """Critic updates per actor update, on the same data with fixed targets
+    (2019: ``critique_loop_len``)."""
 
     hidden: tuple[int, ...]
-    """Hidden layer sizes, the same for actor and critic (2019: ``theta_nn_h_layer_topo``)."""
+    """Hidden layer sizes, the same for actor and critic
+    (2019: ``theta_nn_h_layer_topo``)."""
 
     activation: Activation
     """Hidden-layer activation: ``"relu"``, ``"tanh"`` or ``"leaky_relu"``."""
@@ -167,13 +186,15 @@ class ExperimentSpec:
     """The 2019 behaviours reproduced by this spec; see :class:`Quirks`."""
 
     env_id: str = "CartPole-v0"
-    """Gymnasium environment: CartPole with a 200-step limit, solved at an average return of 195."""
+    """Gymnasium environment: CartPole with a 200-step limit, solved at an average return
+    of 195."""
 
     def __post_init__(self) -> None:
         self.validate()
 
     def validate(self) -> None:
-        """Raise ``ValueError`` naming the first field whose value cannot describe a run."""
+        """Raise ``ValueError`` naming the first field whose value cannot describe
+        a run."""
         if not isinstance(self.tag, str) or not self.tag.strip():
             raise ValueError(f"tag must be a non-empty string, got {self.tag!r}")
         _require_choice("algorithm", self.algorithm, ALGORITHMS)
@@ -189,9 +210,11 @@ class ExperimentSpec:
         for name in ("actor_lr", "critic_lr"):
             value = getattr(self, name)
             if not _is_real(value) or not 0.0 < value < float("inf"):
-                raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+                raise ValueError(f"{name} must be a positive finite number, "
+                                 f"got {value!r}")
         if not isinstance(self.hidden, tuple) or not self.hidden:
-            raise ValueError(f"hidden must be a non-empty tuple of layer sizes, got {self.hidden!r}")
+            raise ValueError("hidden must be a non-empty tuple of layer sizes, "
+                             f"got {self.hidden!r}")
         if not all(_is_int(size) and size > 0 for size in self.hidden):
             raise ValueError(f"hidden must hold positive integers, got {self.hidden!r}")
         if not isinstance(self.discounted, bool):
@@ -200,15 +223,18 @@ class ExperimentSpec:
             raise ValueError(f"quirks must be a Quirks, got {type(self.quirks).__name__}")
         self.quirks.validate()
         if self.algorithm == "online" and self.target == "monte_carlo":
-            raise ValueError("target 'monte_carlo' needs whole episodes: it is only available with algorithm 'batch'")
+            raise ValueError("target 'monte_carlo' needs whole episodes: "
+                             "it is only available with algorithm 'batch'")
         if self.quirks.residual_gradient and self.target != "two_input":
-            raise ValueError("quirks.residual_gradient needs target 'two_input': only that critic sees V(s') "
-                             "inside its loss")
+            raise ValueError("quirks.residual_gradient needs target 'two_input': "
+                             "only that critic sees V(s') inside its loss")
         if self.env_id not in ("CartPole-v0", "CartPole-v1"):
-            raise ValueError(f"env_id must be 'CartPole-v0' or 'CartPole-v1', got {self.env_id!r}")
+            raise ValueError("env_id must be 'CartPole-v0' or 'CartPole-v1', "
+                             f"got {self.env_id!r}")
 
     def replace(self, **changes: object) -> ExperimentSpec:
-        """A copy with some fields changed (validated like any spec). ``quirks`` may be a dict of changes."""
+        """A copy with some fields changed (validated like any spec). ``quirks`` may be
+        a dict of changes."""
         quirk_changes = changes.pop("quirks", None)
         if isinstance(quirk_changes, dict):
             changes["quirks"] = dataclasses.replace(self.quirks, **quirk_changes)
@@ -217,11 +243,14 @@ class ExperimentSpec:
         return dataclasses.replace(self, **changes)
 
     def quick(self) -> ExperimentSpec:
-        """A small version for a demonstration in class (the notebooks' ``QUICK`` knob): a few short epochs."""
+        """A small version for a demonstration in class (the notebooks' ``QUICK`` knob):
+        a few short epochs."""
         if self.algorithm == "batch":
-            return self.replace(max_epoch=min(self.max_epoch, 8), batch_size=min(self.batch_size, 1000),
+            return self.replace(max_epoch=min(self.max_epoch, 8),
+                                batch_size=min(self.batch_size, 1000),
                                 critic_steps=min(self.critic_steps, 40))
-        return self.replace(max_epoch=min(self.max_epoch, 4), stage_size=min(self.stage_size, 20))
+        return self.replace(max_epoch=min(self.max_epoch, 4),
+                            stage_size=min(self.stage_size, 20))
 
     def to_dict(self) -> dict:
         """Plain data, as stored beside every result."""
@@ -242,14 +271,16 @@ class ExperimentSpec:
         return data
 
     def key(self) -> str:
-        """A short hash of :meth:`learning_fields`: two specs that train identically share a key."""
+        """A short hash of :meth:`learning_fields`: two specs that train identically share
+        a key."""
         text = json.dumps(self.learning_fields(), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _require_choice(name: str, value: object, choices: tuple[str, ...]) -> None:
     if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}; got {value!r}")
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}; "
+                         f"got {value!r}")
 
 
 def _is_int(value: object) -> bool:
@@ -257,7 +288,8 @@ def _is_int(value: object) -> bool:
 
 
 def _is_real(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and value == value
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and value == value)
 
 
 _SPECS = (
@@ -265,79 +297,93 @@ _SPECS = (
         tag="BMCSP-A",
         title="Batch, split network, discounted Monte-Carlo target",
         algorithm="batch", network="split", target="monte_carlo", discounted=True,
-        gamma=0.99, batch_size=4000, max_epoch=30, actor_lr=1e-2, critic_lr=1e-2, critic_steps=80,
+        gamma=0.99, batch_size=4000, max_epoch=30,
+        actor_lr=1e-2, critic_lr=1e-2, critic_steps=80,
         hidden=(32, 32), activation="relu",
-        observation="Design with the fastest convergence. Also the most stable design once it has converged.",
+        observation=("Design with the fastest convergence. Also the most stable design "
+                     "once it has converged."),
         note="The 2019 run folder is named BMCSPL-A.",
     ),
     ExperimentSpec(
         tag="BMCSPN-NoD-A",
         title="Batch, split network, undiscounted Monte-Carlo target",
         algorithm="batch", network="split", target="monte_carlo", discounted=False,
-        gamma=0.99, batch_size=4000, max_epoch=30, actor_lr=1e-2, critic_lr=1e-2, critic_steps=80,
+        gamma=0.99, batch_size=4000, max_epoch=30,
+        actor_lr=1e-2, critic_lr=1e-2, critic_steps=80,
         hidden=(32, 32), activation="relu",
-        observation="The actor loss has more variance than the actor loss of the discounted version.",
-        note=("The essay's printout says 'Discounted reward to go: True', a copy of BMCSP-A's: the 2019 run "
-              "edited the dict to discounted_reward_to_go=False (see the appendix What the 2019 code did), which "
-              "is what makes it undiscounted. gamma=0.99 is recorded but unused. The 2019 run folder is "
-              "BMCSPL-NoD-A."),
+        observation=("The actor loss has more variance than the actor loss of the "
+                     "discounted version."),
+        note=("The essay's printout says 'Discounted reward to go: True', a copy of "
+              "BMCSP-A's: the 2019 run edited the dict to discounted_reward_to_go=False "
+              "(see the appendix What the 2019 code did), which is what makes it "
+              "undiscounted. gamma=0.99 is recorded but unused. The 2019 run folder "
+              "is BMCSPL-NoD-A."),
     ),
     ExperimentSpec(
         tag="BBSPL-A",
         title="Batch, split network, bootstrap target",
         algorithm="batch", network="split", target="bootstrap",
-        gamma=0.9999, batch_size=3000, max_epoch=50, actor_lr=1e-2, critic_lr=1e-3, critic_steps=120,
+        gamma=0.9999, batch_size=3000, max_epoch=50,
+        actor_lr=1e-2, critic_lr=1e-3, critic_steps=120,
         hidden=(16, 32, 64), activation="relu",
-        observation=("Less stable than the Monte-Carlo target design. Both actor and critic losses have a lot "
-                     "less variance than with the Monte-Carlo target."),
+        observation=("Less stable than the Monte-Carlo target design. Both actor and "
+                     "critic losses have a lot less variance than with the "
+                     "Monte-Carlo target."),
     ),
     ExperimentSpec(
         tag="BSHA-A",
         title="Batch, shared network, small batch, bootstrap target",
         algorithm="batch", network="shared", target="bootstrap",
-        gamma=0.999, batch_size=200, max_epoch=400, actor_lr=1e-3, critic_lr=1e-4, critic_steps=100,
+        gamma=0.999, batch_size=200, max_epoch=400,
+        actor_lr=1e-3, critic_lr=1e-4, critic_steps=100,
         hidden=(60, 60), activation="leaky_relu",
-        observation=("Fails to learn 4 times out of 5. Works only on tiny batches (about one trajectory), "
-                     "with small hidden layers and a small learning rate; extremely sensitive to "
-                     "hyperparameters."),
+        observation=("Fails to learn 4 times out of 5. Works only on tiny batches "
+                     "(about one trajectory), with small hidden layers and a small "
+                     "learning rate; extremely sensitive to hyperparameters."),
     ),
     ExperimentSpec(
         tag="OSPL-A",
         title="Online, split network (32, 32), bootstrap target",
         algorithm="online", network="split", target="bootstrap",
-        gamma=0.999, batch_size=8, max_epoch=45, actor_lr=1e-4, critic_lr=5e-4, critic_steps=1,
+        gamma=0.999, batch_size=8, max_epoch=45,
+        actor_lr=1e-4, critic_lr=5e-4, critic_steps=1,
         hidden=(32, 32), activation="relu",
-        observation=("Difficult to stabilise; very sensitive to the learning rates, discount factor, critic "
-                     "loop length and chunk size."),
+        observation=("Difficult to stabilise; very sensitive to the learning rates, "
+                     "discount factor, critic loop length and chunk size."),
     ),
     ExperimentSpec(
         tag="OSPL3L-A",
         title="Online, split network (16, 32, 256), bootstrap target",
         algorithm="online", network="split", target="bootstrap",
-        gamma=0.999, batch_size=20, max_epoch=45, actor_lr=5e-5, critic_lr=5e-4, critic_steps=1,
+        gamma=0.999, batch_size=20, max_epoch=45,
+        actor_lr=5e-5, critic_lr=5e-4, critic_steps=1,
         hidden=(16, 32, 256), activation="relu",
-        observation=("Difficult to stabilise; very sensitive to the learning rates, discount factor, critic "
-                     "loop length and chunk size."),
+        observation=("Difficult to stabilise; very sensitive to the learning rates, "
+                     "discount factor, critic loop length and chunk size."),
     ),
     ExperimentSpec(
         tag="OSHA-A",
         title="Online, shared network (32, 64, 256), bootstrap target",
         algorithm="online", network="shared", target="bootstrap",
-        gamma=0.95, batch_size=10, max_epoch=45, actor_lr=3e-4, critic_lr=3e-4, critic_steps=2,
+        gamma=0.95, batch_size=10, max_epoch=45,
+        actor_lr=3e-4, critic_lr=3e-4, critic_steps=2,
         hidden=(32, 64, 256), activation="tanh",
-        observation="Larger hidden layers work better with a shared network. Fails to learn 2 times out of 5.",
-        note="The 2019 parameter-set name says nn16-32-256; the topology that ran is (32, 64, 256).",
+        observation=("Larger hidden layers work better with a shared network. "
+                     "Fails to learn 2 times out of 5."),
+        note=("The 2019 parameter-set name says nn16-32-256; the topology that ran is "
+              "(32, 64, 256)."),
     ),
     ExperimentSpec(
         tag="OSTWO-H",
         title="Online, split network with a two-input critic (16, 32, 32)",
         algorithm="online", network="split", target="two_input",
-        gamma=0.999, batch_size=5, max_epoch=25, actor_lr=1e-4, critic_lr=5e-4, critic_steps=1,
+        gamma=0.999, batch_size=5, max_epoch=25,
+        actor_lr=1e-4, critic_lr=5e-4, critic_steps=1,
         hidden=(16, 32, 32), activation="relu", quirks=TWO_INPUT_2019,
         observation="(The essay reports no observation for this experiment.)",
-        note=("The essay calls it a split network with a shared lower layer; the 2019 code has no shared layer: "
-              "one critic is evaluated on s and s' (see the appendix What the 2019 code did). OSTWO-H-SL is the "
-              "design as described."),
+        note=("The essay calls it a split network with a shared lower layer; the 2019 "
+              "code has no shared layer: one critic is evaluated on s and s' (see the "
+              "appendix What the 2019 code did). OSTWO-H-SL is the design as described."),
     ),
 )
 
@@ -347,11 +393,12 @@ SPECS: dict[str, ExperimentSpec] = {spec.tag: spec for spec in _SPECS}
 VARIANTS: dict[str, ExperimentSpec] = {
     "OSTWO-H-SL": SPECS["OSTWO-H"].replace(
         tag="OSTWO-H-SL",
-        title="Online, split network with a shared lower layer (16 | 32, 32), two-input critic",
+        title=("Online, split network with a shared lower layer (16 | 32, 32), "
+               "two-input critic"),
         network="shared_lower",
         observation="",
-        note=("OSTWO-H as the essay describes it: actor and critic heads (32, 32) on one shared first layer "
-              "of 16 units; everything else as OSTWO-H ran."),
+        note=("OSTWO-H as the essay describes it: actor and critic heads (32, 32) on "
+              "one shared first layer of 16 units; everything else as OSTWO-H ran."),
     ),
 }
 """Designs beyond the eight published runs that the book also runs."""
@@ -361,13 +408,14 @@ ALIASES: dict[str, str] = {"BMCSPL-A": "BMCSP-A", "BMCSPL-NoD-A": "BMCSPN-NoD-A"
 
 
 def get_spec(tag: str, quick: bool = False) -> ExperimentSpec:
-    """The spec with this tag (or 2019 alias), or its :meth:`~ExperimentSpec.quick` version; ``KeyError`` listing
-    the valid tags otherwise."""
+    """The spec with this tag (or 2019 alias), or its :meth:`~ExperimentSpec.quick`
+    version; ``KeyError`` listing the valid tags otherwise."""
     name = ALIASES.get(tag, tag)
     for specs in (SPECS, VARIANTS):
         if name in specs:
             return specs[name].quick() if quick else specs[name]
-    raise KeyError(f"unknown experiment tag {tag!r}; valid tags: {', '.join(valid_tags())}")
+    raise KeyError(f"unknown experiment tag {tag!r}; "
+                   f"valid tags: {', '.join(valid_tags())}")
 
 
 def valid_tags() -> list[str]:

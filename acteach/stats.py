@@ -1,7 +1,9 @@
-"""Statistics for comparing runs: intervals for what a set of runs shows, and exact tests for whether two sets differ.
+"""Statistics for comparing runs: intervals for what a set of runs shows, and exact tests
+for whether two sets differ.
 
-Everything is computed from first principles (integer counts where a test is exact, a seeded generator where it
-resamples), so a report gives the same numbers on every machine and every run.
+Everything is computed from first principles (integer counts where a test is exact,
+a seeded generator where it resamples), so a report gives the same numbers on every
+machine and every run.
 """
 
 from __future__ import annotations
@@ -13,18 +15,22 @@ import numpy as np
 
 
 def interquartile_mean(values: np.ndarray) -> np.ndarray | float:
-    """Mean of the values left after dropping the lowest and highest quarter (rounded down), along the last axis."""
+    """Mean of the values left after dropping the lowest and highest quarter (rounded
+    down), along the last axis."""
     ordered = np.sort(np.asarray(values, dtype=float), axis=-1)
     cut = ordered.shape[-1] // 4
     kept = ordered[..., cut:ordered.shape[-1] - cut]
     return kept.mean(axis=-1) if kept.ndim > 1 else float(kept.mean())
 
 
-def bootstrap_interval(values: np.ndarray, statistic, confidence: float = 0.95, resamples: int = 10_000,
+def bootstrap_interval(values: np.ndarray, statistic, confidence: float = 0.95,
+                       resamples: int = 10_000,
                        seed: int = 0) -> tuple[float, float, float]:
-    """The statistic, and a percentile-bootstrap interval from ``resamples`` resamples drawn with ``seed``.
+    """The statistic, and a percentile-bootstrap interval from ``resamples`` resamples
+    drawn with ``seed``.
 
-    ``statistic`` maps an array to a number along its last axis (as :func:`interquartile_mean` or ``np.mean``).
+    ``statistic`` maps an array to a number along its last axis (as
+    :func:`interquartile_mean` or ``np.mean``).
     """
     values = np.asarray(values, dtype=float)
     resampled = _resampled(values, statistic, resamples, np.random.default_rng(seed))
@@ -32,14 +38,17 @@ def bootstrap_interval(values: np.ndarray, statistic, confidence: float = 0.95, 
     return float(statistic(values)), low, high
 
 
-def bootstrap_difference(first: Sequence[float], second: Sequence[float], statistic=np.mean,
+def bootstrap_difference(first: Sequence[float], second: Sequence[float],
+                         statistic=np.mean,
                          confidence: float = 0.95, resamples: int = 10_000,
                          seed: int = 0) -> tuple[float, float, float]:
-    """The statistic of ``first`` minus that of ``second``, and a percentile-bootstrap interval of the difference:
-    each group is resampled on its own (its size kept), ``resamples`` times, with one generator seeded by ``seed``.
+    """The statistic of ``first`` minus that of ``second``, and a percentile-bootstrap
+    interval of the difference: each group is resampled on its own (its size kept),
+    ``resamples`` times, with one generator seeded by ``seed``.
 
-    A group of five values has only 126 distinct resamples, so with the 2019 runs on one side the interval is
-    coarse: it shows how far apart the groups are, not a precise confidence statement.
+    A group of five values has only 126 distinct resamples, so with the 2019 runs on one
+    side the interval is coarse: it shows how far apart the groups are, not a precise
+    confidence statement.
     """
     first, second = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
     generator = np.random.default_rng(seed)
@@ -49,7 +58,8 @@ def bootstrap_difference(first: Sequence[float], second: Sequence[float], statis
     return float(statistic(first) - statistic(second)), low, high
 
 
-def _resampled(values: np.ndarray, statistic, resamples: int, generator: np.random.Generator) -> np.ndarray:
+def _resampled(values: np.ndarray, statistic, resamples: int,
+               generator: np.random.Generator) -> np.ndarray:
     """The statistic of ``resamples`` draws of ``len(values)`` values with replacement."""
     if len(values) == 0:
         raise ValueError("cannot resample an empty set of values")
@@ -63,23 +73,27 @@ def _percentiles(resampled: np.ndarray, confidence: float) -> tuple[float, float
     return float(low), float(high)
 
 
-def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
+def wilson_interval(successes: int, trials: int,
+                    confidence: float = 0.95) -> tuple[float, float]:
     """Wilson score interval for a binomial proportion."""
     if trials == 0:
         return 0.0, 1.0
     z = _normal_quantile(0.5 + confidence / 2.0)
     p = successes / trials
     centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    half = (z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials))
+            / (1 + z * z / trials))
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def newcombe_interval(successes_a: int, trials_a: int, successes_b: int, trials_b: int,
                       confidence: float = 0.95) -> tuple[float, float, float]:
-    """The difference of two proportions, a/n_a - b/n_b, and Newcombe's hybrid score interval for it (his method
-    10, 1998): each proportion's Wilson interval, combined as if the two were independent normal errors.
+    """The difference of two proportions, a/n_a - b/n_b, and Newcombe's hybrid score
+    interval for it (his method 10, 1998): each proportion's Wilson interval, combined
+    as if the two were independent normal errors.
 
-    Unlike the textbook interval it stays inside [-1, 1] and does not shrink to a point at 0/n or n/n.
+    Unlike the textbook interval it stays inside [-1, 1] and does not shrink to a point
+    at 0/n or n/n.
     """
     p_a, p_b = successes_a / trials_a, successes_b / trials_b
     low_a, high_a = wilson_interval(successes_a, trials_a, confidence)
@@ -89,16 +103,20 @@ def newcombe_interval(successes_a: int, trials_a: int, successes_b: int, trials_
             difference + math.hypot(high_a - p_a, p_b - low_b))
 
 
-def fisher_exact(successes_a: int, trials_a: int, successes_b: int, trials_b: int) -> float:
-    """Two-sided p-value of Fisher's exact test that two groups share one success probability.
+def fisher_exact(successes_a: int, trials_a: int,
+                 successes_b: int, trials_b: int) -> float:
+    """Two-sided p-value of Fisher's exact test that two groups share one success
+    probability.
 
-    Given both groups' sizes and the total number of successes, the successes of group a follow a hypergeometric
-    law under that hypothesis; the p-value is the probability of every split at most as likely as the observed
-    one. The probabilities are compared as exact integers (numerators over the common C(n_a + n_b, successes)).
+    Given both groups' sizes and the total number of successes, the successes of group
+    a follow a hypergeometric law under that hypothesis; the p-value is the probability
+    of every split at most as likely as the observed one. The probabilities are compared
+    as exact integers (numerators over the common C(n_a + n_b, successes)).
     """
     for name, value in (("successes_a", successes_a), ("trials_a", trials_a),
                         ("successes_b", successes_b), ("trials_b", trials_b)):
-        if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 0:
+        if (not isinstance(value, (int, np.integer)) or isinstance(value, bool)
+                or value < 0):
             raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
     if successes_a > trials_a or successes_b > trials_b:
         raise ValueError("successes cannot exceed trials")
@@ -110,14 +128,17 @@ def fisher_exact(successes_a: int, trials_a: int, successes_b: int, trials_b: in
 
 
 def mann_whitney(first: Sequence[float], second: Sequence[float]) -> tuple[float, float]:
-    """The Mann-Whitney U of ``first`` (the pairs in which its value is the larger, ties counting one half) and
-    the two-sided p-value of the exact permutation test of its rank sum.
+    """The Mann-Whitney U of ``first`` (the pairs in which its value is the larger,
+    ties counting one half) and the two-sided p-value of the exact permutation test of its
+    rank sum.
 
-    Under the hypothesis that both groups come from one distribution every split of the pooled values into groups
-    of these sizes is equally likely. Tied values share their mean rank; the p-value is twice the smaller tail, the
-    share of all C(n + m, m) splits whose rank sum is at most, or at least, the observed one (capped at 1). The
-    counts are exact (a dynamic programme over rank sums), so ties need no normal approximation. ``U / (n m)`` is
-    the probability that a value of ``first`` beats one of ``second``.
+    Under the hypothesis that both groups come from one distribution every split
+    of the pooled values into groups of these sizes is equally likely. Tied values share
+    their mean rank; the p-value is twice the smaller tail, the share of all C(n + m,
+    m) splits whose rank sum is at most, or at least, the observed one (capped at 1).
+    The counts are exact (a dynamic programme over rank sums), so ties need no normal
+    approximation. ``U / (n m)`` is the probability that a value of ``first`` beats one
+    of ``second``.
     """
     first, second = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
     if len(first) == 0 or len(second) == 0:
@@ -135,7 +156,8 @@ def mann_whitney(first: Sequence[float], second: Sequence[float]) -> tuple[float
 
 
 def _doubled_midranks(values: np.ndarray) -> np.ndarray:
-    """Twice each value's rank (1-based), tied values sharing the mean of their ranks: integers."""
+    """Twice each value's rank (1-based), tied values sharing the mean of their
+    ranks: integers."""
     order = np.argsort(values, kind="stable")
     ordered = values[order]
     doubled = np.empty(len(values), dtype=np.int64)
@@ -150,8 +172,10 @@ def _doubled_midranks(values: np.ndarray) -> np.ndarray:
 
 
 def _rank_sum_counts(doubled: np.ndarray, size: int) -> np.ndarray:
-    """How many subsets of ``size`` of the items have each (doubled) rank sum, as exact Python integers."""
-    counts = np.zeros((size + 1, int(doubled.sum()) + 1), dtype=object)  # Python ints: no overflow, exact
+    """How many subsets of ``size`` of the items have each (doubled) rank sum, as exact
+    Python integers."""
+    # Python ints: no overflow, exact
+    counts = np.zeros((size + 1, int(doubled.sum()) + 1), dtype=object)
     counts[0, 0] = 1
     for rank in doubled:
         counts[1:, rank:] = counts[1:, rank:] + counts[:-1, :counts.shape[1] - rank]
@@ -161,20 +185,23 @@ def _rank_sum_counts(doubled: np.ndarray, size: int) -> np.ndarray:
 def holm(p_values: Sequence[float]) -> list[float]:
     """Holm-Bonferroni adjusted p-values, in the order given.
 
-    Rejecting the hypotheses whose adjusted p-value is below alpha keeps the probability of any false rejection
-    in the whole family below alpha, whatever the dependence between the tests: the smallest p-value is multiplied
-    by the family's size m, the next by m - 1, and so on, each kept at least as large as the one before.
+    Rejecting the hypotheses whose adjusted p-value is below alpha keeps the probability
+    of any false rejection in the whole family below alpha, whatever the dependence
+    between the tests: the smallest p-value is multiplied by the family's size m,
+    the next by m - 1, and so on, each kept at least as large as the one before.
     """
     adjusted = [0.0] * len(p_values)
     running = 0.0
-    for position, index in enumerate(sorted(range(len(p_values)), key=lambda i: p_values[i])):
+    for position, index in enumerate(sorted(range(len(p_values)),
+                                            key=lambda i: p_values[i])):
         running = max(running, min(1.0, (len(p_values) - position) * p_values[index]))
         adjusted[index] = running
     return adjusted
 
 
 def _normal_quantile(probability: float) -> float:
-    """Inverse of the standard normal CDF, by bisection on math.erf (exact enough for interval widths)."""
+    """Inverse of the standard normal CDF, by bisection on math.erf (exact enough for
+    interval widths)."""
     low, high = -10.0, 10.0
     for _ in range(100):
         middle = (low + high) / 2.0
