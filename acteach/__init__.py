@@ -1,13 +1,16 @@
-"""acteach: one-step Advantage Actor-Critic, derived, implemented and reproduced on CartPole-v0.
+"""acteach: one-step Advantage Actor-Critic, derived, implemented and reproduced
+on CartPole-v0.
 
-Two agents: :mod:`~acteach.a2c`, the readable one (one seed, torch.nn and autograd, one function per equation), and
-the engine that the experiments run on, which trains the seeds of an experiment side by side:
-:mod:`~acteach.collection` (episodes and batches), :mod:`~acteach.lanes` (seeds side by side),
-:mod:`~acteach.algorithms` (the update and the two loops), :mod:`~acteach.networks` (hand-written gradients) and
-:mod:`~acteach.envs`. Around them: :mod:`~acteach.specs` (the experiments), :mod:`~acteach.returns` and
-:mod:`~acteach.strategies` (targets and advantages), :mod:`~acteach.record` (one run), :mod:`~acteach.runner`
-(workers and the cache), :mod:`~acteach.sweeps` and :mod:`~acteach.studies` (grids of experiments),
-:mod:`~acteach.results`, :mod:`~acteach.stats`, :mod:`~acteach.original` and :mod:`~acteach.report` (summaries,
+Two agents: :mod:`~acteach.a2c`, the readable one (one seed, torch.nn and autograd,
+one function per equation), and the engine that the experiments run on, which trains the
+seeds of an experiment side by side: :mod:`~acteach.collection` (episodes and batches),
+:mod:`~acteach.lanes` (seeds side by side), :mod:`~acteach.algorithms` (the update and the
+two loops), :mod:`~acteach.networks` (hand-written gradients) and :mod:`~acteach.envs`.
+Around them: :mod:`~acteach.specs` (the experiments), :mod:`~acteach.returns`
+and :mod:`~acteach.strategies` (targets and advantages), :mod:`~acteach.record`
+(one run), :mod:`~acteach.runner` (workers and the cache), :mod:`~acteach.sweeps`
+and :mod:`~acteach.studies` (grids of experiments), :mod:`~acteach.results`,
+:mod:`~acteach.stats`, :mod:`~acteach.original` and :mod:`~acteach.report` (summaries,
 tests and the 2019 runs), :mod:`~acteach.plots` and :mod:`~acteach.cli`.
 """
 
@@ -18,8 +21,9 @@ pin_this_process()
 from .record import RunResult  # noqa: E402
 from .results import ExperimentResults  # noqa: E402
 from .runner import run, run_many  # noqa: E402
-from .specs import ALIASES, SPECS, VARIANTS, ExperimentSpec, Quirks, get_spec  # noqa: E402
+from .specs import (ALIASES, SPECS, VARIANTS, ExperimentSpec, Quirks,  # noqa: E402
+                    get_spec)
 
 __version__ = "0.1.0"
-__all__ = ["ALIASES", "SPECS", "VARIANTS", "ExperimentResults", "ExperimentSpec", "Quirks", "RunResult",
-           "get_spec", "run", "run_many"]
+__all__ = ["ALIASES", "SPECS", "VARIANTS", "ExperimentResults", "ExperimentSpec",
+           "Quirks", "RunResult", "get_spec", "run", "run_many"]

@@ -1,4 +1,5 @@
-"""Command line: ``python -m acteach list | run [TAG ...] | plot TAG ... | report [TAG ...] | sweep STUDY|TAG ...``."""
+"""Command line: ``python -m acteach list | run [TAG ...] | plot TAG ... | report [TAG
+...] | sweep STUDY|TAG ...``."""
 
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ from .cluster import ClusterError
 from .runner import BOOK_SEEDS, RAY_ADDRESS_VARIABLE
 from .specs import SPECS, VARIANTS, ExperimentSpec, get_spec, valid_tags
 
-QUICK_NOTE = ("With ACTEACH_QUICK=1 in the environment, each experiment's quick version is trained instead (a few "
-              "short epochs, as in the notebooks' quick mode): a demonstration, or a test of the command itself.")
+QUICK_NOTE = ("With ACTEACH_QUICK=1 in the environment, each experiment's quick version "
+              "is trained instead (a few short epochs, as in the notebooks' quick "
+              "mode): a demonstration, or a test of the command itself.")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -35,33 +37,42 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="acteach", description=(
-        "Advantage Actor-Critic on CartPole-v0: the essay's eight experiments, reproduced."))
-    commands = parser.add_subparsers(dest="command", metavar="{list,run,plot,report,sweep}")
+        "Advantage Actor-Critic on CartPole-v0: the essay's eight experiments, "
+        "reproduced."))
+    commands = parser.add_subparsers(dest="command",
+                                     metavar="{list,run,plot,report,sweep}")
 
-    listing = commands.add_parser("list", help="list the experiments and their hyperparameters",
-                                  description="List the experiments: the essay's eight, then the variants.")
+    listing = commands.add_parser(
+        "list", help="list the experiments and their hyperparameters",
+        description="List the experiments: the essay's eight, then the variants.")
     listing.set_defaults(handler=_list)
 
-    running = commands.add_parser("run", help="train experiments (all eight when no tag is given)",
-                                  description=("Train each experiment once per seed, or load finished runs from "
-                                               "the cache, and print their summaries."), epilog=QUICK_NOTE)
-    running.add_argument("tags", nargs="*", metavar="TAG", help=f"experiment tags; one of: {', '.join(valid_tags())}")
+    running = commands.add_parser(
+        "run", help="train experiments (all eight when no tag is given)",
+        description=("Train each experiment once per seed, or load finished runs from "
+                     "the cache, and print their summaries."), epilog=QUICK_NOTE)
+    running.add_argument("tags", nargs="*", metavar="TAG",
+                         help=f"experiment tags; one of: {', '.join(valid_tags())}")
     _add_run_options(running)
     running.set_defaults(handler=_run)
 
-    plotting = commands.add_parser("plot", help="draw learning curves (training what is not cached)",
-                                   description=("Draw return, actor-loss and critic-loss curves: one experiment "
-                                                "with per-seed lines, or several compared."), epilog=QUICK_NOTE)
+    plotting = commands.add_parser(
+        "plot", help="draw learning curves (training what is not cached)",
+        description=("Draw return, actor-loss and critic-loss curves: one experiment "
+                     "with per-seed lines, or several compared."), epilog=QUICK_NOTE)
     plotting.add_argument("tags", nargs="+", metavar="TAG", help="experiment tags")
     plotting.add_argument("--output", "-o", default=None,
-                          help="image file to write (default: TAG.png, or comparison.png for several tags)")
+                          help=("image file to write (default: TAG.png, or "
+                                "comparison.png for several tags)"))
     _add_run_options(plotting)
     plotting.set_defaults(handler=_plot)
 
-    reporting = commands.add_parser("report", help="compare the cached runs with the 2019 runs (trains nothing)",
-                                    description=("Compare each experiment's cached runs with its five 2019 runs, "
-                                                 "with tests, and show how five seeds at a time vary."))
-    reporting.add_argument("tags", nargs="*", metavar="TAG", help="experiment tags (default: all eight)")
+    reporting = commands.add_parser(
+        "report", help="compare the cached runs with the 2019 runs (trains nothing)",
+        description=("Compare each experiment's cached runs with its five 2019 runs, "
+                     "with tests, and show how five seeds at a time vary."))
+    reporting.add_argument("tags", nargs="*", metavar="TAG",
+                           help="experiment tags (default: all eight)")
     _add_seed_option(reporting, use="compare")
     reporting.set_defaults(handler=_report)
     _add_sweep_command(commands)
@@ -70,21 +81,27 @@ def _parser() -> argparse.ArgumentParser:
 
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
     _add_seed_option(parser)
-    parser.add_argument("--workers", type=_positive, default=None, help="worker processes (default: one per core)")
-    parser.add_argument("--no-cache", action="store_true", help="train again even if the runs are cached")
+    parser.add_argument("--workers", type=_positive, default=None,
+                        help="worker processes (default: one per core)")
+    parser.add_argument("--no-cache", action="store_true",
+                        help="train again even if the runs are cached")
     parser.add_argument("--ray", metavar="ADDRESS", default=None,
-                        help=f"train on the Ray cluster at ADDRESS (default: ${RAY_ADDRESS_VARIABLE}; else here)")
+                        help=("train on the Ray cluster at ADDRESS "
+                              f"(default: ${RAY_ADDRESS_VARIABLE}; else here)"))
 
 
 def _add_seed_option(parser: argparse.ArgumentParser, use: str = "run") -> None:
-    parser.add_argument("--seeds", type=_seed, nargs="+", default=list(BOOK_SEEDS), metavar="SEED",
-                        help=f"seeds to {use} (default: the book's {len(BOOK_SEEDS)}, 0 to {BOOK_SEEDS[-1]})")
+    parser.add_argument("--seeds", type=_seed, nargs="+", default=list(BOOK_SEEDS),
+                        metavar="SEED",
+                        help=(f"seeds to {use} (default: the book's {len(BOOK_SEEDS)}, "
+                              f"0 to {BOOK_SEEDS[-1]})"))
 
 
 def _seed(text: str) -> int:
     value = int(text)
     if value < 0:
-        raise argparse.ArgumentTypeError(f"a seed must be a non-negative integer, got {text}")
+        raise argparse.ArgumentTypeError("a seed must be a non-negative integer, "
+                                         f"got {text}")
     return value
 
 
@@ -96,11 +113,12 @@ def _positive(text: str) -> int:
 
 
 def _list(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
-    rows = [("tag", "algorithm", "network", "target", "gamma", "batch", "epochs", "actor lr", "critic lr",
-             "critic steps", "hidden", "activation")]
+    rows = [("tag", "algorithm", "network", "target", "gamma", "batch", "epochs",
+             "actor lr", "critic lr", "critic steps", "hidden", "activation")]
     for spec in [*SPECS.values(), *VARIANTS.values()]:
-        rows.append((spec.tag, spec.algorithm, spec.network, spec.target, f"{spec.gamma:g}", str(spec.batch_size),
-                     str(spec.max_epoch), f"{spec.actor_lr:g}", f"{spec.critic_lr:g}", str(spec.critic_steps),
+        rows.append((spec.tag, spec.algorithm, spec.network, spec.target,
+                     f"{spec.gamma:g}", str(spec.batch_size), str(spec.max_epoch),
+                     f"{spec.actor_lr:g}", f"{spec.critic_lr:g}", str(spec.critic_steps),
                      "x".join(map(str, spec.hidden)), spec.activation))
     widths = [max(len(row[column]) for row in rows) for column in range(len(rows[0]))]
     for index, row in enumerate(rows):
@@ -115,7 +133,8 @@ def _run_specs(args: argparse.Namespace, specs: list[ExperimentSpec]):
 
     if os.environ.get("ACTEACH_QUICK") == "1":
         specs = [spec.quick() for spec in specs]
-    return run_many(specs, args.seeds, use_cache=not args.no_cache, workers=args.workers, ray_address=args.ray)
+    return run_many(specs, args.seeds, use_cache=not args.no_cache, workers=args.workers,
+                    ray_address=args.ray)
 
 
 def _run(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
@@ -132,8 +151,10 @@ def _plot(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
     from .plots import plot_comparison, plot_experiment
 
     results = list(_run_specs(args, specs).values())
-    figure = plot_experiment(results[0]) if len(results) == 1 else plot_comparison(results)
-    output = args.output or (f"{results[0].spec.tag}.png" if len(results) == 1 else "comparison.png")
+    figure = (plot_experiment(results[0]) if len(results) == 1
+              else plot_comparison(results))
+    output = args.output or (f"{results[0].spec.tag}.png" if len(results) == 1
+                             else "comparison.png")
     figure.savefig(output, dpi=120)
     print(f"wrote {output}")
     return 0
@@ -144,7 +165,8 @@ def _report(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
 
     try:
         text = cached_report(specs or list(SPECS.values()), args.seeds)
-    except ValueError as error:  # runs not trained yet, an experiment without 2019 runs, damaged 2019 data
+    # runs not trained yet, an experiment without 2019 runs, damaged 2019 data
+    except ValueError as error:
         print(f"acteach: error: {error}", file=sys.stderr)
         return 2
     print(text)
@@ -155,16 +177,23 @@ def _report(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
 
 def _add_sweep_command(commands) -> None:
     sweeping = commands.add_parser(
-        "sweep", help="train a study (details, sensitivity) or a grid of variations of one experiment",
-        description=("Train every point of a sweep once per seed, or load finished runs from the cache, and print a "
-                     "line per point. A study trains its CI subset (the book's default) unless --full is given; "
-                     "a TAG with FIELD=VALUES trains every combination of the values."),
-        epilog="examples: sweep details --full; sweep OSPL-A actor_lr=1e-4,3e-4 quirks.terminal=done,terminated")
-    sweeping.add_argument("what", metavar="STUDY|TAG", help="details, sensitivity, or an experiment tag")
+        "sweep", help=("train a study (details, sensitivity) or a grid of variations of "
+                       "one experiment"),
+        description=("Train every point of a sweep once per seed, or load finished runs "
+                     "from the cache, and print a line per point. A study trains its CI "
+                     "subset (the book's default) unless --full is given; a TAG with "
+                     "FIELD=VALUES trains every combination of the values."),
+        epilog=("examples: sweep details --full; "
+                "sweep OSPL-A actor_lr=1e-4,3e-4 quirks.terminal=done,terminated"))
+    sweeping.add_argument("what", metavar="STUDY|TAG",
+                          help="details, sensitivity, or an experiment tag")
     sweeping.add_argument("axes", nargs="*", metavar="FIELD=VALUES",
-                          help="with a TAG: a spec field or quirks.<field> and comma-separated values")
-    sweeping.add_argument("--full", action="store_true", help="a study's full grid (hours on two cores)")
-    sweeping.add_argument("--list", action="store_true", help="print the points and the runs to train, train nothing")
+                          help=("with a TAG: a spec field or quirks.<field> and "
+                                "comma-separated values"))
+    sweeping.add_argument("--full", action="store_true",
+                          help="a study's full grid (hours on two cores)")
+    sweeping.add_argument("--list", action="store_true",
+                          help="print the points and the runs to train, train nothing")
     _add_run_options(sweeping)
     sweeping.set_defaults(handler=_sweep)
 
@@ -181,19 +210,21 @@ def _sweep(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
             sweep = study(args.what, args.full, args.seeds, quick=quick).sweep
         else:
             if not args.axes:
-                raise ValueError(f"sweep {args.what} needs at least one FIELD=VALUES (or name a study: "
-                                 f"{', '.join(STUDIES)})")
+                raise ValueError(f"sweep {args.what} needs at least one FIELD=VALUES "
+                                 f"(or name a study: {', '.join(STUDIES)})")
             base = get_spec(args.what, quick=quick)
-            sweep = grid(base, dict(parse_axis(text, base) for text in args.axes), args.seeds)
+            sweep = grid(base, dict(parse_axis(text, base) for text in args.axes),
+                         args.seeds)
     except (KeyError, ValueError) as error:
         print(f"acteach: error: {error.args[0]}", file=sys.stderr)
         return 2
     if args.list:
-        print(f"sweep {sweep.name}: {len(sweep.points)} specs x {len(sweep.seeds)} seeds = {sweep.runs} runs, "
-              f"{sweep.missing()} to train")
+        print(f"sweep {sweep.name}: {len(sweep.points)} specs x {len(sweep.seeds)} seeds "
+              f"= {sweep.runs} runs, {sweep.missing()} to train")
         print("\n".join(point.spec.tag for point in sweep.points))
         return 0
-    results = sweep.run(use_cache=not args.no_cache, workers=args.workers, ray_address=args.ray)
+    results = sweep.run(use_cache=not args.no_cache, workers=args.workers,
+                        ray_address=args.ray)
     for experiment in results.values():
         print(experiment.summary_text().splitlines()[0])
     return 0

@@ -1,9 +1,12 @@
-"""The 2019 runs: the five runs of each of the essay's eight experiments, as the same records as the book's runs.
+"""The 2019 runs: the five runs of each of the essay's eight experiments, as the same
+records as the book's runs.
 
-The data folder ``acteach/data/original_2019`` holds what the 2019 code logged for each run (PROVENANCE.md says
-where it comes from). :func:`load_2019` reads it into :class:`~acteach.results.ExperimentResults` of
-:class:`~acteach.record.RunResult`, so every measure, summary, test, table and plot applies to it unchanged. The
-2019 runs were not seeded; a run's ``seed`` is its index, 0 to 4, in the 2019 run names (``BSHA-A3`` is seed 3).
+The data folder ``acteach/data/original_2019`` holds what the 2019 code logged for
+each run (PROVENANCE.md says where it comes from). :func:`load_2019` reads it into
+:class:`~acteach.results.ExperimentResults` of :class:`~acteach.record.RunResult`,
+so every measure, summary, test, table and plot applies to it unchanged. The 2019 runs
+were not seeded; a run's ``seed`` is its index, 0 to 4, in the 2019 run names (``BSHA-A3``
+is seed 3).
 """
 
 from __future__ import annotations
@@ -25,33 +28,39 @@ DATA = Path(__file__).parent / "data" / "original_2019"
 RUNS_PER_EXPERIMENT = 5
 _NAMES_2019 = {tag: tag for tag in SPECS if tag not in ALIASES.values()} | {
     old: new for old, new in ALIASES.items() if new in SPECS}
-"""2019 experiment name -> the book's tag (``BMCSPL-A`` -> ``BMCSP-A``; most names are the same)."""
+"""2019 experiment name -> the book's tag (``BMCSPL-A`` -> ``BMCSP-A``; most names are
+the same)."""
 
 _HEADERS = {
     "runs.csv": ["experiment", "run", "experiment_folder", "run_folder", "event_file"],
-    "epochs.csv": ["experiment", "run", "epoch", "global_step", "wall_time", "batch_average_return",
-                   "actor_loss", "critic_loss"],
+    "epochs.csv": ["experiment", "run", "epoch", "global_step", "wall_time",
+                   "batch_average_return", "actor_loss", "critic_loss"],
     "episodes.csv.gz": ["experiment", "run", "global_step", "wall_time", "return"],
 }
 
 
 class OriginalDataError(ValueError):
-    """A 2019 data file is missing, unreadable or inconsistent; the message names the file and the line."""
+    """A 2019 data file is missing, unreadable or inconsistent; the message names the file
+    and the line."""
 
 
 def load_2019(tag: str, directory: Path | None = None) -> ExperimentResults:
-    """The five 2019 runs of one experiment (the book's tag or its 2019 name), in run order."""
+    """The five 2019 runs of one experiment (the book's tag or its 2019 name),
+    in run order."""
     tag = ALIASES.get(tag, tag)
     if tag not in SPECS:
-        raise KeyError(f"no 2019 runs of {tag!r}; the 2019 runs are of: {', '.join(SPECS)}")
+        raise KeyError(f"no 2019 runs of {tag!r}; the 2019 runs are of: "
+                       f"{', '.join(SPECS)}")
     return load_2019_all(directory)[tag]
 
 
 def load_2019_all(directory: Path | None = None) -> dict[str, ExperimentResults]:
-    """All forty 2019 runs, by the book's tag, in the essay's order. Every call returns new records."""
+    """All forty 2019 runs, by the book's tag, in the essay's order. Every call returns
+    new records."""
     directory = Path(DATA if directory is None else directory).resolve()
     runs = _read(directory, tuple(_stamp(directory / name) for name in _HEADERS))
-    return {tag: ExperimentResults(spec, [runs[tag, index].record(spec) for index in range(RUNS_PER_EXPERIMENT)])
+    return {tag: ExperimentResults(spec, [runs[tag, index].record(spec)
+                                          for index in range(RUNS_PER_EXPERIMENT)])
             for tag, spec in SPECS.items()}
 
 
@@ -68,24 +77,28 @@ class _Run:
     """(wall_time, return) per finished episode."""
 
     def record(self, spec: ExperimentSpec) -> RunResult:
-        times = [epoch[1] for epoch in self.epochs] + [episode[0] for episode in self.episodes]
+        times = ([epoch[1] for epoch in self.epochs]
+                 + [episode[0] for episode in self.episodes])
         return RunResult(tag=spec.tag, spec_key=spec.key(), seed=self.index,
                          average_return=[epoch[2] for epoch in self.epochs],
                          actor_loss=[epoch[3] for epoch in self.epochs],
                          critic_loss=[epoch[4] for epoch in self.epochs],
                          env_steps=[epoch[0] for epoch in self.epochs],
                          episode_returns=[episode[1] for episode in self.episodes],
-                         diverged_at=None, parameter_hash="", wall_seconds=max(times) - min(times))
+                         diverged_at=None, parameter_hash="",
+                         wall_seconds=max(times) - min(times))
 
 
 def _stamp(path: Path) -> tuple[int, int] | None:
-    """A file's size and modification time: a file changed since it was read is read again."""
+    """A file's size and modification time: a file changed since it was read is
+    read again."""
     return (path.stat().st_size, path.stat().st_mtime_ns) if path.exists() else None
 
 
 @lru_cache(maxsize=4)
 def _read(directory: Path, stamps: tuple) -> dict[tuple[str, int], _Run]:
-    """Every run of the folder, checked row by row (``stamps`` tell the cache when the files change)."""
+    """Every run of the folder, checked row by row (``stamps`` tell the cache when
+    the files change)."""
     runs = _read_runs(directory / "runs.csv")
     _read_epochs(directory / "epochs.csv", runs)
     _read_episodes(directory / "episodes.csv.gz", runs)
@@ -99,14 +112,16 @@ def _read_runs(path: Path) -> dict[str, _Run]:
         if tag is None:
             raise row.error(f"unknown experiment {row['experiment']!r}")
         index = row["run"].removeprefix(row["experiment"])
-        if not (index.isdigit() and int(index) < RUNS_PER_EXPERIMENT) or row["run"] in runs:
-            raise row.error(f"run {row['run']!r} is not a new run {row['experiment']}0 to "
-                            f"{row['experiment']}{RUNS_PER_EXPERIMENT - 1}")
+        if (not (index.isdigit() and int(index) < RUNS_PER_EXPERIMENT)
+                or row["run"] in runs):
+            raise row.error(f"run {row['run']!r} is not a new run {row['experiment']}0 "
+                            f"to {row['experiment']}{RUNS_PER_EXPERIMENT - 1}")
         runs[row["run"]] = _Run(tag, row["run"], int(index))
     for tag in SPECS:
         found = sum(run.tag == tag for run in runs.values())
         if found != RUNS_PER_EXPERIMENT:
-            raise OriginalDataError(f"{path}: {tag} has {found} runs, expected {RUNS_PER_EXPERIMENT}")
+            raise OriginalDataError(f"{path}: {tag} has {found} runs, expected "
+                                    f"{RUNS_PER_EXPERIMENT}")
     return runs
 
 
@@ -118,18 +133,22 @@ def _read_epochs(path: Path, runs: dict[str, _Run]) -> None:
             raise row.error(f"{run.name} epoch {epoch} follows epoch {len(run.epochs)}")
         if run.epochs and step <= run.epochs[-1][0]:
             raise row.error(f"global_step {step} does not exceed the previous epoch's")
-        run.epochs.append((step, row.number("wall_time"), row.episode_return("batch_average_return"),
-                           row.number("actor_loss"), row.number("critic_loss")))
+        run.epochs.append(
+            (step, row.number("wall_time"), row.episode_return("batch_average_return"),
+             row.number("actor_loss"), row.number("critic_loss")))
     for run in runs.values():
         expected = SPECS[run.tag].max_epoch
         if len(run.epochs) != expected:
-            raise OriginalDataError(f"{path}: {run.name} has {len(run.epochs)} epochs, expected {expected}")
+            raise OriginalDataError(f"{path}: {run.name} has {len(run.epochs)} epochs, "
+                                    f"expected {expected}")
 
 
 def _read_episodes(path: Path, runs: dict[str, _Run]) -> None:
     for row in _rows(path):
-        row.number("global_step", int)  # not kept, but a damaged value means a damaged row
-        row.run(runs).episodes.append((row.number("wall_time"), row.episode_return("return")))
+        # not kept, but a damaged value means a damaged row
+        row.number("global_step", int)
+        row.run(runs).episodes.append(
+            (row.number("wall_time"), row.episode_return("return")))
     for run in runs.values():
         if not run.episodes:
             raise OriginalDataError(f"{path}: {run.name} has no episode")
@@ -159,7 +178,8 @@ class _Row:
         return value
 
     def episode_return(self, name: str) -> float:
-        """A return of CartPole-v0: between 1 and 200 (every episode lasts at least one step, at most 200)."""
+        """A return of CartPole-v0: between 1 and 200 (every episode lasts at least one
+        step, at most 200)."""
         value = self.number(name)
         if not 1.0 <= value <= 200.0:
             raise self.error(f"{name} is {value}, outside CartPole-v0's 1 to 200")
@@ -173,19 +193,24 @@ class _Row:
 
 
 def _rows(path: Path) -> Iterator[_Row]:
-    """The rows of a CSV file (gzip-compressed if its name ends in .gz), its header and field counts checked."""
+    """The rows of a CSV file (gzip-compressed if its name ends in .gz), its header
+    and field counts checked."""
     if not path.exists():
         raise OriginalDataError(f"{path}: missing")
     header = _HEADERS[path.name]
     line = 0
     try:
-        with (gzip.open(path, "rt", newline="") if path.suffix == ".gz" else open(path, newline="")) as file:
+        with (gzip.open(path, "rt", newline="") if path.suffix == ".gz"
+              else open(path, newline="")) as file:
             reader = csv.reader(file)
             if next(reader, None) != header:
-                raise OriginalDataError(f"{path}, line 1: the header is not {','.join(header)}")
+                raise OriginalDataError(f"{path}, line 1: the header is not "
+                                        f"{','.join(header)}")
             for line, cells in enumerate(reader, start=2):
                 if len(cells) != len(header):
-                    raise OriginalDataError(f"{path}, line {line}: {len(cells)} fields, expected {len(header)}")
+                    raise OriginalDataError(f"{path}, line {line}: {len(cells)} fields, "
+                                            f"expected {len(header)}")
                 yield _Row(path, line, dict(zip(header, cells)))
     except (OSError, EOFError, zlib.error, UnicodeDecodeError, csv.Error) as error:
-        raise OriginalDataError(f"{path}, line {line + 1}: cannot be read ({error})") from error
+        raise OriginalDataError(f"{path}, line {line + 1}: cannot be read "
+                                f"({error})") from error
