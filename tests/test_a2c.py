@@ -1,16 +1,20 @@
 """The readable agent (:mod:`acteach.a2c`) against the engine (:mod:`acteach.algorithms`).
 
-Both compute the same formulas from the same random streams, but not with the same bits. nn.Linear multiplies
-one matrix (``addmm``), the engine a batch of lanes (``baddbmm``), and the BLAS library may sum a dot product's
-terms in another order for each; autograd and the engine's hand-written backward pass evaluate the same gradient
-in different orders too (a mean divides its sum by n, the engine multiplies each row by its weight 1/n). Each
-operation agrees to a few float32 units in the last place, so one update agrees to float32 rounding.
+Both compute the same formulas from the same random streams, but not with the same bits.
+nn.Linear multiplies one matrix (``addmm``), the engine a batch of lanes (``baddbmm``),
+and the BLAS library may sum a dot product's terms in another order for each; autograd
+and the engine's hand-written backward pass evaluate the same gradient in different orders
+too (a mean divides its sum by n, the engine multiplies each row by its weight 1/n).
+Each operation agrees to a few float32 units in the last place, so one update agrees
+to float32 rounding.
 
-Whole runs agree as long as every action does. An action is the first one whose cumulative probability exceeds
-the step's uniform draw, so it flips when the two agents' probabilities, a few units in the last place apart
-after the first update, fall on either side of a draw. The differences grow with every update, and a flip becomes
-likely after a number of epochs that depends on the spec; from the first flip on, the two runs play different
-episodes. The trajectory tests compare only epochs before that point, with a margin.
+Whole runs agree as long as every action does. An action is the first one whose
+cumulative probability exceeds the step's uniform draw, so it flips when the two
+agents' probabilities, a few units in the last place apart after the first update,
+fall on either side of a draw. The differences grow with every update, and a flip becomes
+likely after a number of epochs that depends on the spec; from the first flip on, the two
+runs play different episodes. The trajectory tests compare only epochs before that point,
+with a margin.
 """
 
 import contextlib
@@ -53,25 +57,30 @@ def quirk_settings(tag):
 CASES = [(tag, name) for tag in ALL_SPECS for name, _ in quirk_settings(tag)]
 
 LOSS_RTOL, LOSS_ATOL = 1e-5, 1e-5
-"""The losses logged before an update: sums of the same terms, rounded differently (measured: relative 2e-7).
-The absolute part is for the actor loss on normalised advantages, a sum whose terms nearly cancel (the advantages
-have mean 0): its rounding is relative to the terms, not to the sum (measured: up to 9e-6)."""
+"""The losses logged before an update: sums of the same terms, rounded differently
+(measured: relative 2e-7). The absolute part is for the actor loss on normalised
+advantages, a sum whose terms nearly cancel (the advantages have mean 0): its rounding is
+relative to the terms, not to the sum (measured: up to 9e-6)."""
 
 ROUNDING, STEP_FRACTION = 1e-6, 0.05
-"""In float32, the parameters after one update agree to ROUNDING plus STEP_FRACTION of the update's largest move.
+"""In float32, the parameters after one update agree to ROUNDING plus STEP_FRACTION
+of the update's largest move.
 
-Most parameters agree to a few units in the last place (1e-7 or so). Adam divides each gradient by its own running
-size, so where a gradient is itself a near-cancelling sum its rounding is no longer small beside it, and the step
-can differ by a percent or two: the residual gradient gamma dV(s')/dtheta - dV(s)/dtheta for s' close to s, or a
-ReLU unit whose input is within rounding of 0 for one row (its gradient then counts that row in one agent and not
-in the other). Over every case here and seeds 0-7 the largest difference measured was 1.6% of the largest move."""
+Most parameters agree to a few units in the last place (1e-7 or so). Adam divides each
+gradient by its own running size, so where a gradient is itself a near-cancelling sum
+its rounding is no longer small beside it, and the step can differ by a percent or two:
+the residual gradient gamma dV(s')/dtheta - dV(s)/dtheta for s' close to s, or a ReLU unit
+whose input is within rounding of 0 for one row (its gradient then counts that row in one
+agent and not in the other). Over every case here and seeds 0-7 the largest difference
+measured was 1.6% of the largest move."""
 
 FLOAT64_ATOL, FLOAT64_ROWS = 1e-11, 300
-"""In float64 the same update agrees to 5e-15 (measured over every case here): the two compute the same formulas,
-and every float32 difference is rounding. A mistake in what is computed (a target, a mask, the order of the steps,
-one critic step too few, PyTorch's Adam for TF1's) shows at this tolerance even where Adam's first, sign-like
-step hides it in float32. The formulas do not depend on the batch's length: the float64 updates learn from a
-batch's first 300 rows, to keep them short."""
+"""In float64 the same update agrees to 5e-15 (measured over every case here):
+the two compute the same formulas, and every float32 difference is rounding. A mistake
+in what is computed (a target, a mask, the order of the steps, one critic step too few,
+PyTorch's Adam for TF1's) shows at this tolerance even where Adam's first, sign-like step
+hides it in float32. The formulas do not depend on the batch's length: the float64 updates
+learn from a batch's first 300 rows, to keep them short."""
 
 
 @contextlib.contextmanager
@@ -223,13 +232,14 @@ def test_one_update_agrees_with_the_engine(tag, setting, dtype):
             torch.testing.assert_close(readable, engine, rtol=0, atol=ROUNDING + STEP_FRACTION * moved)
 
 
-AGREEING_EPOCHS = {"BMCSP-A": 3, "BMCSPN-NoD-A": 3, "BBSPL-A": 3, "BSHA-A": 10, "OSPL-A": 2, "OSPL3L-A": 2,
-                   "OSHA-A": 2, "OSTWO-H": 2, "OSTWO-H-SL": 2}
-"""Epochs compared per spec: at most a third of the fewest epochs the two agreed for when the margins were set, in
-full-length runs of seeds 0-3 on the engine's earlier math path (BMCSP-A 7-15, BMCSPN-NoD-A 7-14, BBSPL-A 7-19,
-BSHA-A 50-112, OSPL-A 30 to all 45, OSPL3L-A 28-39, OSHA-A 7-27, OSTWO-H 7-16, OSTWO-H-SL 10-13); where the first
-epoch that differs falls moves with the rounding, so the margin is wide. From that epoch on, the two runs are
-different samples."""
+AGREEING_EPOCHS = {"BMCSP-A": 3, "BMCSPN-NoD-A": 3, "BBSPL-A": 3, "BSHA-A": 10,
+                   "OSPL-A": 2, "OSPL3L-A": 2, "OSHA-A": 2, "OSTWO-H": 2, "OSTWO-H-SL": 2}
+"""Epochs compared per spec: at most a third of the fewest epochs the two agreed for
+when the margins were set, in full-length runs of seeds 0-3 on the engine's earlier math
+path (BMCSP-A 7-15, BMCSPN-NoD-A 7-14, BBSPL-A 7-19, BSHA-A 50-112, OSPL-A 30 to all 45,
+OSPL3L-A 28-39, OSHA-A 7-27, OSTWO-H 7-16, OSTWO-H-SL 10-13); where the first epoch
+that differs falls moves with the rounding, so the margin is wide. From that epoch on,
+the two runs are different samples."""
 
 @pytest.mark.parametrize("tag", ALL_SPECS)
 def test_the_first_epochs_play_the_engines_episodes(tag):

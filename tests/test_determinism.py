@@ -34,7 +34,8 @@ def test_rerun_in_the_same_process_is_bit_identical(kind):
 
 @pytest.mark.parametrize("kind", SHORT)
 def test_a_run_does_not_depend_on_what_runs_beside_it(kind):
-    together = {run.seed: run.result_hash() for run in train(SHORT[kind], [4, 0, 7, 1, 2])}
+    together = {run.seed: run.result_hash()
+                for run in train(SHORT[kind], [4, 0, 7, 1, 2])}
     assert together[0] == train(SHORT[kind], [0])[0].result_hash()
     assert together[7] == train(SHORT[kind], [7, 3])[0].result_hash()
 
