@@ -65,15 +65,18 @@ INSTALL_TAG, ENVIRONMENT_TAG = "acteach-install", "acteach-environment"
 """Tags (and cell ids) of the two generated cells; the install cell is also removed from the rendered book."""
 
 INSTALL_CELL = '''\
-# Installs acteach where it is missing (Colab, Binder, a fresh environment); where it is installed, does nothing.
+# Installs acteach where it is missing (Colab, Binder, a fresh environment); where it is
+# installed, does nothing.
 import importlib.util
 import os
 import subprocess
 import sys
 
-ACTEACH_SOURCE = os.environ.get("ACTEACH_INSTALL_SOURCE", "{source}")
-NO_NETWORK = ("Could not resolve host", "Failed to establish a new connection", "Temporary failure in name resolution",
-              "Network is unreachable", "Failed to connect", "Connection refused")
+ACTEACH_SOURCE = os.environ.get("ACTEACH_INSTALL_SOURCE",
+                                "{source}")
+NO_NETWORK = ("Could not resolve host", "Failed to establish a new connection",
+              "Temporary failure in name resolution", "Network is unreachable",
+              "Failed to connect", "Connection refused")
 
 
 class SetupError(Exception):
@@ -83,15 +86,20 @@ class SetupError(Exception):
 
 if importlib.util.find_spec("acteach") is None:
     if not {lowest} <= sys.version_info[:2] <= {highest}:
-        raise SetupError(f"acteach supports Python {supported}; this kernel runs Python {{sys.version.split()[0]}}")
+        raise SetupError("acteach supports Python {supported}; this kernel runs Python "
+                         f"{{sys.version.split()[0]}}")
     print(f"Installing acteach from {{ACTEACH_SOURCE}} ...")
-    pip = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--retries", "1", ACTEACH_SOURCE],
+    pip = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet",
+                          "--retries", "1", ACTEACH_SOURCE],
                          capture_output=True, text=True)
     if pip.returncode != 0 and any(sign in pip.stderr for sign in NO_NETWORK):
-        raise SetupError(f"no network, so acteach could not be downloaded; install it by hand where there is one: "
-                         f"pip install \\"{{ACTEACH_SOURCE}}\\" (or pip install . in a copy of the repository)")
+        raise SetupError("no network, so acteach could not be downloaded; "
+                         "install it by hand where there is one: "
+                         f"pip install \\"{{ACTEACH_SOURCE}}\\" "
+                         "(or pip install . in a copy of the repository)")
     if pip.returncode != 0:
-        raise SetupError(f"pip could not install acteach from {{ACTEACH_SOURCE}}:\\n{{pip.stderr.strip()}}")
+        raise SetupError(f"pip could not install acteach from {{ACTEACH_SOURCE}}:\\n"
+                         f"{{pip.stderr.strip()}}")
     importlib.invalidate_caches()'''
 
 ENVIRONMENT_CELL = """\
