@@ -50,7 +50,7 @@ def test_every_notebook_starts_with_the_generated_cells_of_the_repository_settin
     notebook = nbformat.read(path, as_version=4)
     code = [cell for cell in notebook.cells if cell.cell_type == "code"]
     install = code[0].source
-    ref = re.search(r'"ACTEACH_INSTALL_SOURCE", "git\+[^"@]+@([^"]+)"', install)
+    ref = re.search(r'"ACTEACH_INSTALL_SOURCE",\s+"git\+[^"@]+@([^"]+)"', install)
     assert ref, f"{path.name}: the first code cell is not the install cell; run scripts/execute_notebooks.py"
     assert ref.group(1) in (f"v{PYPROJECT['project']['version']}",) or re.fullmatch(r"[0-9a-f]{40}", ref.group(1))
     expected = execute_notebooks.stamped_cells(ref.group(1))
