@@ -134,8 +134,9 @@ def mann_whitney(first: Sequence[float], second: Sequence[float]) -> tuple[float
 
     Under the hypothesis that both groups come from one distribution every split
     of the pooled values into groups of these sizes is equally likely. Tied values share
-    their mean rank; the p-value is twice the smaller tail, the share of all C(n + m,
-    m) splits whose rank sum is at most, or at least, the observed one (capped at 1).
+    their mean rank; the p-value is twice the smaller tail, the share of all
+    C(n + m, m) splits whose rank sum is at most, or at least, the observed one (capped
+    at 1).
     The counts are exact (a dynamic programme over rank sums), so ties need no normal
     approximation. ``U / (n m)`` is the probability that a value of ``first`` beats one
     of ``second``.
