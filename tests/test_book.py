@@ -9,6 +9,9 @@ The browser check serves ``_build/html`` on 127.0.0.1 and opens every page of ``
 request leaves the local server (the book must not depend on the network), every equation is typeset by the local
 MathJax without a TeX error, and every image has loaded. A full-page screenshot of each page is saved to
 ``_build/screenshots/<folder>-<page>.png`` (``book-intro.png``, ``notebooks-critic_targets.png``, ...).
+
+No line of code the book shows (the included code, the fenced blocks, the notebooks' code
+cells) is wider than the book's column, 90 characters.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import subprocess
 import sys
 import threading
 from dataclasses import dataclass
+from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
@@ -39,6 +43,10 @@ CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 PAGE_TIMEOUT_MS = 30_000
+
+CODE_WIDTH = 90
+"""The widest line a code block of the book may have: what the book's column shows without
+scrolling sideways (pyproject.toml declares the same width for the package)."""
 
 MATH_IN_MARKDOWN = re.compile(r"\$\$|\$[^$\s][^$\n]*\$|\{math\}|\\begin\{")
 CODE_FENCE = re.compile(r"^(`{3,}|~{3,})(?![`~]*\{).*?^\1[ \t]*$", re.S | re.M)
@@ -135,6 +143,79 @@ def test_book_builds(book: Build) -> None:
                              ("repository button", f'href="{repository}"'),
                              ("issues button", f'href="{repository}/issues/new')):
             assert marker in html, f"{page}.html has no {what} ({marker!r})"
+
+
+class _CodeBlocks(HTMLParser):
+    """The text of every code block of a built page: each ``<pre>`` inside a
+    ``div.highlight``, and whether it is a notebook cell's output (inside a ``div.output``
+    or ``div.cell_output``)."""
+
+    VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta",
+            "source", "track", "wbr"}
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.open: list[tuple[str, set[str]]] = []
+        self.blocks: list[tuple[str, bool]] = []
+        self._text: list[str] | None = None
+        self._output = False
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        if tag in self.VOID:
+            return
+        self.open.append((tag, set((dict(attrs).get("class") or "").split())))
+        around = set().union(*(classes for _, classes in self.open[:-1]))
+        if tag == "pre" and self._text is None and "highlight" in around:
+            self._text, self._output = [], bool(around & {"output", "cell_output"})
+
+    def handle_endtag(self, tag: str) -> None:
+        while self.open and self.open.pop()[0] != tag:
+            pass
+        if tag == "pre" and self._text is not None:
+            self.blocks.append(("".join(self._text), self._output))
+            self._text = None
+
+    def handle_data(self, data: str) -> None:
+        if self._text is not None:
+            self._text.append(data)
+
+
+def code_blocks(page_html: str) -> list[tuple[str, bool]]:
+    """(text, is a cell's output) of every code block of one built page, in page order."""
+    parser = _CodeBlocks()
+    parser.feed(page_html)
+    parser.close()
+    return parser.blocks
+
+
+def wide_code_lines(html_folder: Path, width: int = CODE_WIDTH) -> tuple[list[str], int]:
+    """Every line wider than ``width`` in the code the built book shows, as
+    ``page: N characters: <the line's start>``, and the number of code blocks read."""
+    wide, read = [], 0
+    for page in toc_pages():
+        shown = [text for text, output in
+                 code_blocks((html_folder / f"{page}.html").read_text(encoding="utf-8"))
+                 if not output]
+        read += len(shown)
+        wide += [f"{page}: {len(line)} characters: {line.strip()[:60]}"
+                 for text in shown for line in map(str.rstrip, text.splitlines())
+                 if len(line) > width]
+    return wide, read
+
+
+def test_code_fits_the_column(book: Build) -> None:
+    """No line of code the book shows is wider than :data:`CODE_WIDTH` characters.
+
+    Code is every code block of every TOC page: the package's and the tests' code included
+    with ``literalinclude``, the fenced blocks of the chapters, and the notebooks' code
+    cells (the hidden ones too, which a click shows). Cell outputs are left out: they are
+    text the code prints (tables, summaries, the report), and rewrapping them would change
+    what nbval compares; some are wider than the column and scroll inside their box.
+    """
+    wide, read = wide_code_lines(HTML)
+    assert read > 0, f"no code block found in {HTML}: has the theme's markup changed?"
+    assert not wide, (f"{len(wide)} lines of code wider than {CODE_WIDTH} characters:\n"
+                      + "\n".join(wide))
 
 
 class _QuietHandler(http.server.SimpleHTTPRequestHandler):
