@@ -417,7 +417,7 @@ def train_batch(spec: ExperimentSpec, seed: int) -> RunResult:
         # 1. run the policy
         batch, episodes = collect_batch(env, agent, spec, seed, first_episode=played)
         played += len(episodes)
-        # 2.-5. fit V, improve pi
+        # 2.-5. evaluate A, improve pi, fit V (in the order of quirks.update_order)
         losses = update(agent, actor_optimizer, critic_optimizer, batch, spec)
         running = log.epoch([sum(t.reward for t in episode) for episode in episodes],
                             [losses], steps=sum(map(len, episodes)))
@@ -440,7 +440,7 @@ def train_online(spec: ExperimentSpec, seed: int) -> RunResult:
                 if (len(episode) - chunk_start == spec.batch_size or transition.terminated
                         or transition.truncated):
                     chunk = online_chunk(episode[chunk_start:], spec)
-                    # 2.-5.
+                    # 2.-5. evaluate A, improve pi, fit V (as in train_batch)
                     losses.append(update(agent, actor_optimizer, critic_optimizer,
                                          chunk, spec))
                     chunk_start = len(episode)

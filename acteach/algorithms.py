@@ -112,7 +112,7 @@ def train_batch(spec: ExperimentSpec, seeds: Sequence[int],
     while lanes.running:
         # 1. run the policy: whole episodes
         batch, episodes = lanes.collect_batch()
-        # 2.-5. fit V, evaluate A, improve pi
+        # 2.-5. evaluate A, improve pi, fit V (in the order of quirks.update_order)
         actor_losses, critic_losses = update(*lanes.agent, batch, spec)
         lanes.log_batch(episodes, actor_losses, critic_losses)
     return lanes.results()
@@ -130,7 +130,7 @@ def train_online(spec: ExperimentSpec, seeds: Sequence[int],
     while lanes.running:
         # 1. run the policy: up to batch_size steps
         chunk = lanes.play_chunk()
-        # 2.-5. fit V, evaluate A, improve pi
+        # 2.-5. evaluate A, improve pi, fit V (in the order of quirks.update_order)
         actor_losses, critic_losses = update(*lanes.agent, chunk, spec)
         lanes.log_chunk(actor_losses, critic_losses)
     return lanes.results()
