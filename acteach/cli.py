@@ -9,7 +9,8 @@ import sys
 from collections.abc import Sequence
 
 from .cluster import ClusterError
-from .runner import BOOK_SEEDS, RAY_ADDRESS_VARIABLE
+from .runner import BOOK_SEEDS, RAY_ADDRESS_VARIABLE, check_seeds
+from .store import StoreError
 from .specs import SPECS, VARIANTS, ExperimentSpec, get_spec, valid_tags
 
 QUICK_NOTE = ("With ACTEACH_QUICK=1 in the environment, each experiment's quick version "
@@ -23,6 +24,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    if getattr(args, "seeds", None) is not None:
+        try:
+            check_seeds(args.seeds)
+        except ValueError as error:
+            args.seed_parser.error(str(error))
     try:
         specs = [get_spec(tag) for tag in getattr(args, "tags", None) or []]
     except KeyError as error:
@@ -30,7 +36,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return args.handler(args, specs)
-    except ClusterError as error:
+    except (ClusterError, StoreError) as error:
         print(f"acteach: error: {error}", file=sys.stderr)
         return 2
 
@@ -95,18 +101,27 @@ def _add_seed_option(parser: argparse.ArgumentParser, use: str = "run") -> None:
                         metavar="SEED",
                         help=(f"seeds to {use} (default: the book's {len(BOOK_SEEDS)}, "
                               f"0 to {BOOK_SEEDS[-1]})"))
+    parser.set_defaults(seed_parser=parser)  # its usage line heads a seed error
 
 
 def _seed(text: str) -> int:
-    value = int(text)
+    value = _integer(text, "a seed must be a non-negative integer")
     if value < 0:
         raise argparse.ArgumentTypeError("a seed must be a non-negative integer, "
                                          f"got {text}")
     return value
 
 
+def _integer(text: str, rule: str) -> int:
+    """``text`` as an int; otherwise argparse's one-line error says ``rule``."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{rule}, got {text!r}") from None
+
+
 def _positive(text: str) -> int:
-    value = int(text)
+    value = _integer(text, "must be a positive integer")
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
     return value

@@ -202,7 +202,8 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
     """:func:`run` for several experiments at once, sharing the workers and one
     progress bar.
 
-    Runs train on this machine's cores (``workers`` processes, one per core by default),
+    Runs train on this machine's cores (``workers`` processes, by default one per core
+    this process may use: :func:`usable_cores`),
     or on the Ray cluster at ``ray_address`` (default ``$ACTEACH_RAY_ADDRESS``; see
     :mod:`acteach.cluster`). Either way each run is cached as soon as its task finishes.
     With ``ACTEACH_REPLAY=1``, a run the cache lacks and the book stores is taken from
@@ -252,15 +253,29 @@ def retrain(todo: Sequence[tuple[ExperimentSpec, int]], *, workers: int | None =
     return [(spec, found[spec.key(), seed]) for spec, seed in todo]
 
 
+def usable_cores() -> int:
+    """The cores this process may run on: its CPU affinity where the system has one
+    (a container or ``taskset`` may allow fewer than the machine has), else the
+    machine's count."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
+
+
 def check_seeds(seeds: Iterable[int]) -> list[int]:
     """The seeds as a list; ``ValueError`` unless they are at least one
-    non-negative integer."""
+    non-negative integer, each named once (a seed named twice would train and store
+    one run twice)."""
     seeds = list(seeds)
     if not seeds:
         raise ValueError("seeds must name at least one seed")
     for seed in seeds:
         if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
             raise ValueError(f"seeds must be non-negative integers, got {seed!r}")
+    repeated = sorted({seed for seed in seeds if seeds.count(seed) > 1})
+    if repeated:
+        raise ValueError(f"seeds must be distinct, got {', '.join(map(str, repeated))} "
+                         "more than once")
     return seeds
 
 
@@ -281,7 +296,7 @@ def _train_all(todo: list[tuple[ExperimentSpec, int]], workers: int | None,
 
             yield from train_on_cluster(todo, address, bar)
         else:
-            yield from _train_here(todo, max(1, workers or os.cpu_count() or 1), bar)
+            yield from _train_here(todo, workers or usable_cores(), bar)
     finally:
         bar.close()
 

@@ -115,7 +115,10 @@ class Sweep:
 
     def find(self, spec: ExperimentSpec) -> Point:
         """The point that trains what ``spec`` trains (``KeyError`` if there is none)."""
-        return next(each for each in self.points if each.spec.key() == spec.key())
+        for each in self.points:
+            if each.spec.key() == spec.key():
+                return each
+        raise KeyError(f"sweep {self.name!r} has no point that trains {spec.tag}")
 
     def missing(self) -> int:
         """How many of the sweep's runs are not in the cache yet."""

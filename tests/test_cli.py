@@ -41,6 +41,33 @@ def test_bad_option_values_exit_2(capsys):
     assert "error" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--seeds", "0", "0"], "acteach run: error: seeds must be distinct, got 0 more than once"),
+    (["report", "--seeds", "x"],
+     "acteach report: error: argument --seeds: a seed must be a non-negative integer, got 'x'"),
+    (["run", "--workers", "two"], "acteach run: error: argument --workers: must be a positive integer, got 'two'"),
+])
+def test_bad_seeds_and_workers_are_one_line_errors_naming_the_option(capsys, argv, message):
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == message
+
+
+def test_damaged_stored_results_are_a_one_line_error_not_a_traceback(cache, capsys, monkeypatch):
+    from acteach import store
+
+    def damaged(*args):
+        raise store.StoreError("acteach/data/results/x.json.gz: truncated; "
+                               "regenerate it with scripts/record_results.py")
+
+    monkeypatch.setenv("ACTEACH_REPLAY", "1")
+    monkeypatch.setattr(store, "stored_run", damaged)
+    assert main(["run", "BMCSP-A", "--seeds", "0"]) == 2
+    assert capsys.readouterr().err == ("acteach: error: acteach/data/results/x.json.gz: "
+                                       "truncated; regenerate it with scripts/record_results.py\n")
+
+
 def test_run_prints_summaries_from_the_cache(cache, capsys):
     spec = get_spec("BMCSPL-A")  # a 2019 alias
     for seed in (0, 1):

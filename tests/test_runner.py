@@ -79,6 +79,17 @@ def test_bad_seeds_are_rejected(cache):
         run(QUICK, seeds=[-1])
     with pytest.raises(ValueError, match="at least one seed"):
         run(QUICK, seeds=[])
+    with pytest.raises(ValueError, match="seeds must be distinct, got 0, 3 more than once"):
+        run(QUICK, seeds=[3, 0, 1, 0, 3])
+    assert not cache.exists()
+
+
+def test_workers_default_to_the_cores_this_process_may_use(monkeypatch):
+    monkeypatch.setattr(runner.os, "sched_getaffinity", lambda pid: {3}, raising=False)
+    monkeypatch.setattr(runner.os, "cpu_count", lambda: 64)
+    assert runner.usable_cores() == 1
+    monkeypatch.delattr(runner.os, "sched_getaffinity")
+    assert runner.usable_cores() == 64
 
 
 def quick_cli(cache, *arguments, progress=False, **popen_options):

@@ -42,6 +42,8 @@ def test_points_that_train_the_same_runs_are_merged():
     sweep = Sweep("twice", (point(OSPL, {"gamma": 0.9}), point(OSPL, {"gamma": 0.9}), point(OSPL)))
     assert [each.spec.tag for each in sweep.points] == ["OSPL-A[gamma=0.9]", "OSPL-A"]
     assert sweep.find(OSPL.replace(tag="anything")).spec.tag == "OSPL-A"
+    with pytest.raises(KeyError, match=r"sweep 'twice' has no point that trains OSPL-A\[gamma=0.5\]"):
+        sweep.find(point(OSPL, {"gamma": 0.5}).spec)
 
 
 @pytest.mark.parametrize("axes, message", [
