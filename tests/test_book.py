@@ -5,9 +5,11 @@ session. It executes nothing: the pages show the notebooks' committed outputs, w
 in the same test command, so the HTML checked here is the book as published.
 
 The browser check serves ``_build/html`` on 127.0.0.1 and opens every page of ``_toc.yml`` in headless Chromium
-(Debian's ``/usr/bin/chromium``; ``apt-get install chromium``). On each page: the console shows no error, no
+(``$ACTEACH_CHROMIUM``, else the first of chromium, chromium-browser, google-chrome on PATH;
+``apt-get install chromium`` on Debian). On each page: the console shows no error, no
 request leaves the local server (the book must not depend on the network), every equation is typeset by the local
-MathJax without a TeX error, and every image has loaded. A full-page screenshot of each page is saved to
+MathJax without a TeX error, every image has loaded, and no code block scrolls sideways (the window is 1280 pixels
+wide; cell outputs, printed text, may). A full-page screenshot of each page is saved to
 ``_build/screenshots/<folder>-<page>.png`` (``book-intro.png``, ``notebooks-critic_targets.png``, ...).
 
 No line of code the book shows (the included code, the fenced blocks, the notebooks' code
@@ -39,7 +41,18 @@ SCREENSHOTS = BUILD / "screenshots"
 BUILD_LOG = BUILD / "book-build.log"
 LOG_TAIL_LINES = 80
 
-CHROMIUM = Path("/usr/bin/chromium")
+BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
+"""The names Debian (chromium), Ubuntu (chromium-browser, a snap) and Google (google-chrome) give the browser."""
+
+
+def find_chromium() -> Path | None:
+    """The browser of the check: ``$ACTEACH_CHROMIUM``, else the first of :data:`BROWSERS` on PATH."""
+    if os.environ.get("ACTEACH_CHROMIUM"):
+        return Path(os.environ["ACTEACH_CHROMIUM"])
+    found = next(filter(None, map(shutil.which, BROWSERS)), None)
+    return Path(found) if found else None
+
+
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 PAGE_TIMEOUT_MS = 30_000
@@ -254,6 +267,13 @@ async () => {
 }
 """
 
+CODE_SCROLLING_SIDEWAYS = """
+() => Array.from(document.querySelectorAll("div.highlight pre"))
+  .filter((pre) => !pre.closest(".cell_output") && pre.scrollWidth > pre.clientWidth + 1)
+  .map((pre) => pre.textContent.split("\\n").reduce((a, b) => (b.length > a.length ? b : a), "").slice(0, 60))
+"""
+"""The code blocks (not cell outputs) wider than their box on the page, each by its longest line's start."""
+
 MATH_REPORT = """
 async () => {
   if (window.MathJax) await MathJax.startup.promise;
@@ -269,8 +289,11 @@ async () => {
 
 
 def test_pages_render_in_browser(server: str) -> None:
-    if not CHROMIUM.exists():
-        pytest.fail(f"{CHROMIUM} not found: apt-get install chromium", pytrace=False)
+    chromium = find_chromium()
+    if chromium is None or not chromium.exists():
+        pytest.fail(f"no browser for the check ({chromium or ', '.join(BROWSERS) + ' on PATH'}): "
+                    "apt-get install chromium (Debian), install Google Chrome, or set ACTEACH_CHROMIUM",
+                    pytrace=False)
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
@@ -291,7 +314,7 @@ def test_pages_render_in_browser(server: str) -> None:
             route.abort()
 
     with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        browser = playwright.chromium.launch(executable_path=str(chromium), args=CHROMIUM_ARGS)
         try:
             context = browser.new_context(viewport={"width": 1280, "height": 900})
             context.route("**/*", local_only)
@@ -320,8 +343,22 @@ def test_pages_render_in_browser(server: str) -> None:
                     report("math not typeset", text)
                 for source in page.evaluate(WAIT_FOR_IMAGES):
                     report("image not loaded", source)
+                for line in page.evaluate(CODE_SCROLLING_SIDEWAYS):
+                    report("code scrolls sideways in a 1280-pixel window", line)
                 page.screenshot(path=str(SCREENSHOTS / f"{name.replace('/', '-')}.png"), full_page=True)
         finally:
             browser.close()
 
     assert not problems, "problems in the rendered book:\n" + "\n".join(problems)
+
+
+def test_the_browser_is_found_where_each_system_puts_it(tmp_path, monkeypatch):
+    monkeypatch.delenv("ACTEACH_CHROMIUM", raising=False)
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert find_chromium() is None
+    for name in ("google-chrome", "chromium-browser"):  # Google's package, then Ubuntu's
+        (tmp_path / name).write_text("#!/bin/sh\n")
+        (tmp_path / name).chmod(0o755)
+    assert find_chromium() == tmp_path / "chromium-browser"
+    monkeypatch.setenv("ACTEACH_CHROMIUM", "/opt/chrome/chrome")
+    assert find_chromium() == Path("/opt/chrome/chrome")

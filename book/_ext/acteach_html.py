@@ -4,11 +4,15 @@
   builder has started: once under the file name ``None`` and once under ``""``, which compare as different. The
   second copy of sphinx-thebe's configuration script then re-declares a ``const`` and the browser reports an error
   on every page. This extension keeps the first copy of every script.
+* ``book/_static/acteach.css`` is the book's own style sheet: code at a size at which a 90-character line fits
+  the article column.
 * The book cites in author-year style; the bibliography style ``acteach_author_year`` labels its entries the same
   way ("Sutton and Barto, 2018"), so that a citation and the entry it links to read alike.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 from pybtex.plugin import register_plugin
 from pybtex.richtext import Text
@@ -67,6 +71,12 @@ register_plugin("pybtex.style.labels", "acteach_author_year", AuthorYearLabels)
 register_plugin("pybtex.style.formatting", "acteach_author_year", AuthorYearStyle)
 
 
+def _add_static_folder(app, config) -> None:
+    config.html_static_path.append(str(Path(__file__).resolve().parents[1] / "_static"))
+
+
 def setup(app):
+    app.connect("config-inited", _add_static_folder)
+    app.add_css_file("acteach.css")
     app.connect("html-page-context", _drop_duplicate_scripts)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
