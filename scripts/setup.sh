@@ -8,17 +8,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 extras=${1-book,test,ray}
 
-python=""
-for candidate in python3.11 python3; do
-    if command -v "$candidate" >/dev/null \
-            && "$candidate" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
-        python=$candidate
-        break
-    fi
-done
-if [ -z "$python" ]; then
-    echo "setup: Python 3.11 is needed (python3.11 or python3 on PATH)" >&2
-    exit 1
-fi
-[ -x .venv/bin/python ] || "$python" -m venv .venv
+bash scripts/venv.sh
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e ".${extras:+[$extras]}"

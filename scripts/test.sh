@@ -14,7 +14,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 chromium_log=$(mktemp)
-if [ ! -x /usr/bin/chromium ]; then  # installed beside the Python set-up
+browser=${ACTEACH_CHROMIUM:-$(command -v chromium chromium-browser google-chrome google-chrome-stable | head -n 1 || true)}
+if [ -z "$browser" ]; then  # Debian's chromium, installed beside the Python set-up
     sudo=""
     [ "$(id -u)" = 0 ] || sudo=sudo
     ($sudo apt-get update -qq && $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) \
@@ -24,7 +25,8 @@ fi
 bash scripts/setup.sh
 if [ -n "${chromium_pid:-}" ] && ! wait "$chromium_pid"; then
     cat "$chromium_log" >&2
-    echo "test.sh: installing chromium failed" >&2
+    echo "test.sh: no Chromium or Chrome found, and 'apt-get install chromium' failed (on Ubuntu it is a snap:" \
+         "snap install chromium); install one, or set ACTEACH_CHROMIUM to its path" >&2
     exit 1
 fi
 

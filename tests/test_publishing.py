@@ -155,3 +155,26 @@ def test_workflow_passes_actionlint():
 
 def test_requires_python_admits_the_lock_python():
     assert "3.11.7" in SpecifierSet(PYPROJECT["project"]["requires-python"])
+
+
+OLDEST_PYTHON_311 = "3.11.2"
+"""The oldest Python 3.11 a supported system ships: Debian 12's ``python3.11``."""
+
+
+def test_every_locked_version_installs_on_the_oldest_python_311():
+    from importlib import metadata
+
+    refused, absent = [], []
+    for name, version in LOCK.items():
+        try:
+            distribution = metadata.distribution(name)
+        except metadata.PackageNotFoundError:
+            absent.append(name)
+            continue
+        assert distribution.version == version, (
+            f"{name} {distribution.version} is installed, the lock pins {version}: bash scripts/setup.sh")
+        requires = distribution.metadata.get("Requires-Python")
+        if requires and not SpecifierSet(requires).contains(OLDEST_PYTHON_311):
+            refused.append(f"{name}=={version} (Requires-Python {requires})")
+    assert not refused, f"the lock cannot install on Python {OLDEST_PYTHON_311}: {', '.join(refused)}"
+    assert set(absent) <= {"stable_baselines3", "stable-baselines3"}, f"not installed: {absent}"
