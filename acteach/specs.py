@@ -48,9 +48,12 @@ class Quirks:
 
     terminal: Literal["done", "terminated", "never"] = "done"
     """What stops bootstrapping. ``"done"``: a pole fall *and* the 200-step time limit,
-    as the batch and online agents did. ``"never"``: V(s') is used even after a fall,
-    as the two-input agent did. Corrected: ``"terminated"``, gymnasium's distinction:
-    only a real termination has value 0."""
+    as the batch and online agents did; right if the limit is part of the task, as
+    CartPole-v0 defines it, but a critic that cannot see the clock cannot learn those
+    values. ``"never"``: V(s') is used even after a fall, as the two-input agent did (a
+    bug). ``"terminated"``, gymnasium's distinction, reads the limit as a cut of an
+    endless task instead: only a real termination has value 0. That is another
+    objective, not a repair of the first; ``CORRECTED`` takes it."""
 
     residual_gradient: bool = False
     """Two-input critic only: the critic loss (r + gamma V(s') - V(s))^2 is differentiated
@@ -111,8 +114,9 @@ critic before actor (2019 behaviour: see the appendix *What the 2019 code did*).
 CORRECTED = Quirks(zero_bootstrap_at_chunk_end=False, terminal="terminated",
                    residual_gradient=False, update_order="actor_first",
                    value_head="hidden", cut_last_episode=False)
-"""Every bug fixed, every design choice of the 2019 code kept (fixed targets, actor first,
-no normalisation)."""
+"""Every bug fixed, the time limit read as a cut of an endless task (``"terminated"``),
+every design choice of the 2019 code kept (fixed targets, actor first, no
+normalisation)."""
 
 
 @dataclass(frozen=True)
