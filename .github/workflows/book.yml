@@ -48,7 +48,7 @@ jobs:
           cache-dependency-path: |
             pyproject.toml
             constraints.txt
-      # The runner image ships Chromium as /usr/bin/chromium, which the browser test uses.
+      # The runner image ships Chromium and Google Chrome on PATH; the browser test takes the first it finds.
       - name: Test the package, the notebooks and the book
         run: bash scripts/test.sh
       - name: Upload the book's build log and screenshots
