@@ -279,9 +279,10 @@ def test_terminal_rules(terminal, terminated, truncated, bootstraps_at_end):
 def test_online_chunk_end_bootstrap(zero, expected):
     spec = small("OSPL-A", quirks={"zero_bootstrap_at_chunk_end": zero})
     _, _, _, player = played(spec, steps=8)
-    if player.terminated[0] or player.truncated[0]:
-        pytest.skip("episode ended within 8 steps")
-    block = chunks_from_the_start(player, spec)  # the chunk ends mid-episode
+    # A seed's first episode is fixed by the seed: it lasts more than 8 steps, so the chunk
+    # ends mid-episode (the test's premise, not a condition to skip on).
+    assert not (player.terminated[0] or player.truncated[0])
+    block = chunks_from_the_start(player, spec)
     assert block.row_weights[0].gt(0).sum() == 8
     assert block.bootstrap_mask[0, :8].tolist() == [1.0] * 7 + [expected]
 
