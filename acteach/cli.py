@@ -88,7 +88,7 @@ def _parser() -> argparse.ArgumentParser:
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
     _add_seed_option(parser)
     parser.add_argument("--workers", type=_positive, default=None,
-                        help="worker processes (default: one per core)")
+                        help="worker processes (default: one per usable core)")
     parser.add_argument("--no-cache", action="store_true",
                         help="train again even if the runs are cached")
     parser.add_argument("--ray", metavar="ADDRESS", default=None,
@@ -105,25 +105,22 @@ def _add_seed_option(parser: argparse.ArgumentParser, use: str = "run") -> None:
 
 
 def _seed(text: str) -> int:
-    value = _integer(text, "a seed must be a non-negative integer")
-    if value < 0:
-        raise argparse.ArgumentTypeError("a seed must be a non-negative integer, "
-                                         f"got {text}")
-    return value
-
-
-def _integer(text: str, rule: str) -> int:
-    """``text`` as an int; otherwise argparse's one-line error says ``rule``."""
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{rule}, got {text!r}") from None
+    return _integer_at_least(text, 0, "a seed must be a non-negative integer")
 
 
 def _positive(text: str) -> int:
-    value = _integer(text, "must be a positive integer")
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return _integer_at_least(text, 1, "must be a positive integer")
+
+
+def _integer_at_least(text: str, smallest: int, rule: str) -> int:
+    """``text`` as an int of at least ``smallest``; otherwise argparse's one-line error
+    says ``rule``."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or value < smallest:
+        raise argparse.ArgumentTypeError(f"{rule}, got {text!r}")
     return value
 
 
