@@ -10,8 +10,10 @@ Around them: :mod:`~acteach.specs` (the experiments), :mod:`~acteach.returns`
 and :mod:`~acteach.strategies` (targets and advantages), :mod:`~acteach.record`
 (one run), :mod:`~acteach.runner` (workers and the cache), :mod:`~acteach.sweeps`
 and :mod:`~acteach.studies` (grids of experiments), :mod:`~acteach.results`,
-:mod:`~acteach.stats`, :mod:`~acteach.original` and :mod:`~acteach.report` (summaries,
-tests and the 2019 runs), :mod:`~acteach.plots` and :mod:`~acteach.cli`.
+:mod:`~acteach.stats` and :mod:`~acteach.evidence` (summaries, tests, equivalence and
+power), :mod:`~acteach.original`, :mod:`~acteach.reproduction` and :mod:`~acteach.report`
+(the 2019 runs, the comparison with them and its verdicts), :mod:`~acteach.plots` and
+:mod:`~acteach.cli`.
 """
 
 from .cpu import pin_this_process

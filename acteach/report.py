@@ -1,41 +1,23 @@
-"""The reproduction report: each experiment's runs here against the five 2019 runs,
-quantity by quantity, with a test that fits each quantity; and the lesson of five seeds,
-how much one group of five runs can say.
-
-Quantities, per run (:mod:`acteach.record` defines them): solved (the mean of the last
-5 epochs reaches 195); reached 195 in at least one epoch; collapsed (fell to the
-constant-action return and stayed there); the epochs it took to reach 195; the area under
-its learning curve (its mean average return per epoch).
-
-Counts are compared with Fisher's exact test and Newcombe's interval for the difference
-of the two rates; the other quantities with the exact Mann-Whitney test, the area under
-the curve also with a bootstrap interval for the difference of the means. Every p-value
-of one table is adjusted together (Holm-Bonferroni): the table's family is all its tests,
-so "differs" is a conclusion about the whole table at the 5% level.
+"""The reproduction report as plain text: each experiment's runs here against the five
+2019 runs, quantity by quantity (:mod:`acteach.reproduction` says how each is tested),
+the verdict each experiment's data can carry, the tests pooled over the experiments, the
+power of each kind of test, and the lesson of five seeds: how much one group of five runs
+can say.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import textwrap
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
-from typing import Literal
+from collections.abc import Iterable, Sequence
 
-import numpy as np
-
+from .evidence import (ALPHA, fisher_power, narrowest_rate_margin, rate_equivalence_power,
+                       shift_for_power)
 from .original import load_2019_all
-from .record import RunResult
+from .reproduction import (QUANTITIES, RATE_MARGIN, RETURN_MARGIN, Comparison, compare,
+                           pooled, verdicts)
 from .results import ExperimentResults
 from .runner import BOOK_SEEDS, load_cached
 from .specs import SPECS, ExperimentSpec
-from .stats import (bootstrap_difference, fisher_exact, holm, mann_whitney,
-                    newcombe_interval)
-
-ALPHA = 0.05
-"""The family-wise error rate of a table: a verdict is "differs" when the Holm-adjusted
-p-value is below it."""
 
 WIDTH = 116
 """The width of the report's prose lines (its tables are as wide as their cells)."""
@@ -48,95 +30,10 @@ ESSAY_SUCCESSES = {"BSHA-A": 1, "OSHA-A": 3}
 """Successes out of five that the essay states in words: BSHA-A "fails to learn 4 times
 out of 5", OSHA-A "2 times out of 5". It gives no count for the other experiments."""
 
-
-@dataclass(frozen=True)
-class Quantity:
-    """A per-run quantity and how two groups of runs are compared on it."""
-
-    name: str
-    measure: Callable[[RunResult], float]
-    kind: Literal["count", "epochs", "value"]
-    """``"count"``: a yes-or-no per run, compared as rates (Fisher's test); ``"epochs"``
-    and ``"value"``: a number per run, compared by ranks (Mann-Whitney), with the median
-    of epochs or the mean of values."""
-
-
-def _never_is_last(run: RunResult) -> float:
-    """Epochs to reach 195; a run that never did counts as slower than every run that
-    did (ties with the others that never did), so the rank test needs no guess of when it
-    would have."""
-    epochs = run.epochs_to_solve()
-    return math.inf if epochs is None else float(epochs)
-
-
-QUANTITIES = (
-    Quantity("solved", RunResult.solved, "count"),
-    Quantity("reached 195", lambda run: run.epochs_to_solve() is not None, "count"),
-    Quantity("collapsed", lambda run: run.collapsed_at() is not None, "count"),
-    Quantity("epochs to 195", _never_is_last, "epochs"),
-    Quantity("area under curve", RunResult.area_under_curve, "value"),
-)
-
-
-@dataclass(frozen=True)
-class Comparison:
-    """One quantity of one experiment: both groups' figures, the effect with its interval,
-    the test."""
-
-    tag: str
-    quantity: str
-    ours: str
-    theirs: str
-    effect: str
-    test: str
-    p_value: float
-    adjusted_p: float
-    """Holm-adjusted over the table's family of tests."""
-
-    @property
-    def verdict(self) -> str:
-        return "differs" if self.adjusted_p < ALPHA else "consistent"
-
-
-def compare(pairs: Iterable[tuple[ExperimentResults, ExperimentResults]]
-            ) -> list[Comparison]:
-    """Every quantity of every pair (an experiment's acteach runs, its 2019 runs),
-    the p-values Holm-adjusted together: the family is every test of the list."""
-    rows = [_compare(quantity, ours, theirs) for ours, theirs in pairs
-            for quantity in QUANTITIES]
-    adjusted = holm([row.p_value for row in rows])
-    return [dataclasses.replace(row, adjusted_p=p) for row, p in zip(rows, adjusted)]
-
-
-def _compare(quantity: Quantity, ours: ExperimentResults,
-             theirs: ExperimentResults) -> Comparison:
-    """One quantity, its p-value not yet adjusted."""
-    row = {"tag": ours.spec.tag, "quantity": quantity.name, "adjusted_p": math.nan}
-    values = [quantity.measure(run) for run in ours.runs]
-    old = [quantity.measure(run) for run in theirs.runs]
-    if quantity.kind == "count":
-        counts = (sum(values), len(values), sum(old), len(old))
-        difference, low, high = newcombe_interval(*counts)
-        return Comparison(**row, ours=f"{counts[0]}/{counts[1]}",
-                          theirs=f"{counts[2]}/{counts[3]}",
-                          effect=f"{difference:+.2f} [{low:+.2f}, {high:+.2f}]",
-                          test="Fisher exact", p_value=fisher_exact(*counts))
-    u, p_value = mann_whitney(values, old)
-    if quantity.kind == "epochs":
-        # fewer epochs is better: the share of pairs ours wins
-        sooner = 1.0 - u / (len(values) * len(old))
-        return Comparison(**row, ours=_median_epochs(values), theirs=_median_epochs(old),
-                          effect=f"P(sooner) {sooner:.2f}", test="Mann-Whitney",
-                          p_value=p_value)
-    difference, low, high = bootstrap_difference(values, old)
-    return Comparison(**row, ours=f"{np.mean(values):.1f}", theirs=f"{np.mean(old):.1f}",
-                      effect=f"{difference:+.1f} [{low:+.1f}, {high:+.1f}]",
-                      test="Mann-Whitney", p_value=p_value)
-
-
-def _median_epochs(values: Sequence[float]) -> str:
-    median = float(np.median(values))
-    return "never" if math.isinf(median) else f"median {median:g}"
+POWER_RATES = ((0.2, 0.8), (0.5, 0.9))
+"""True success rates, one code against the other, at which the report gives the
+power of Fisher's test: "fails 4 times out of 5" against "works 4 times out of 5", and a
+design that usually works against one that nearly always does."""
 
 
 def group_successes(results: ExperimentResults, size: int = GROUP_SIZE) -> list[int]:
@@ -150,41 +47,120 @@ def group_successes(results: ExperimentResults, size: int = GROUP_SIZE) -> list[
 
 def report_text(ours: Iterable[ExperimentResults],
                 theirs: dict[str, ExperimentResults]) -> str:
-    """The whole report as stable plain text: the comparison table, then the lesson
-    of five seeds.
+    """The whole report as stable plain text: the comparison table, the verdicts, the
+    pooled tests, the power of the tests, then the lesson of five seeds.
 
     ``theirs`` maps each of ``ours``' tags to its 2019 runs
     (:func:`acteach.original.load_2019_all`).
     """
     ours = list(ours)
     pairs = [(experiment, theirs[experiment.spec.tag]) for experiment in ours]
-    return "\n\n".join([_comparison_text(pairs), _five_seeds_text(pairs)])
-
-
-def _comparison_text(pairs: list[tuple[ExperimentResults, ExperimentResults]]) -> str:
     comparisons = compare(pairs)
-    header = ("experiment", "quantity", "acteach", "2019", "acteach - 2019 [95%]",
-              "test", "p", "Holm p", "verdict")
-    rows = [header] + [(row.tag if index % len(QUANTITIES) == 0 else "", row.quantity,
-                        row.ours, row.theirs, row.effect, row.test, _p(row.p_value),
-                        _p(row.adjusted_p), row.verdict)
+    pooled_text = [_pooled_text(pairs)] if len(pairs) > 1 else []
+    return "\n\n".join([_comparison_text(pairs, comparisons),
+                         _verdicts_text(pairs, comparisons), *pooled_text,
+                         _power_text(pairs, comparisons), _five_seeds_text(pairs)])
+
+
+def _comparison_text(pairs: list[tuple[ExperimentResults, ExperimentResults]],
+                     comparisons: list[Comparison]) -> str:
+    header = ("experiment", "quantity", "acteach", "2019", "difference [95%]", "p",
+              "Holm p", "equivalence [90%]", "verdict")
+    rows = [header] + [(row.tag if index % len(QUANTITIES) == 0 else "",
+                        row.quantity + (" *" if row.primary else ""),
+                        row.ours, row.theirs, row.effect, _p(row.p_value),
+                        _p(row.adjusted_p), _equivalence_cell(row), row.verdict)
                        for index, row in enumerate(comparisons)]
-    differs = sum(row.verdict == "differs" for row in comparisons)
+    primary = sum(row.primary for row in comparisons)
     notes = (
         f"acteach: {_seeds_text(pairs)}; 2019: the 5 logged runs of each experiment "
-        "(not seeded). Counts: Fisher's exact test; the interval is Newcombe's, for the "
-        "difference of the rates. Epochs to 195 and area under curve (mean average "
-        "return per epoch): exact Mann-Whitney test. P(sooner): the share of (acteach, "
-        "2019) pairs of runs in which the acteach run reached 195 in fewer epochs, ties "
-        "counting one half (a run that never reached 195 is the slowest). The area's "
-        "interval is a bootstrap of the difference of the means. Multiple comparisons: "
-        f"Holm-Bonferroni over the table's {len(comparisons)} tests ({len(pairs)} "
-        f"experiment{'s' if len(pairs) > 1 else ''} x {len(QUANTITIES)} quantities). "
-        f"\"differs\": Holm p < {ALPHA}; \"consistent\": no difference shown at that "
-        f"level, which is not proof of equality. {differs} of {len(comparisons)} differ."
+        "(not seeded). * the primary quantity. Final return and area under curve (mean "
+        "average return per epoch): medians, the Hodges-Lehmann shift with the interval "
+        "of the exact Mann-Whitney test; a diverged run scores 0. Counts: Fisher's exact "
+        "test, Newcombe's interval of the difference of the rates. Epochs to 195: exact "
+        "Mann-Whitney test; P(sooner) is the share of (acteach, 2019) pairs of runs in "
+        "which the acteach run reached 195 in fewer epochs, ties counting one half (a "
+        "run that never reached 195 is the slowest). Holm-Bonferroni within two "
+        "families: "
+        f"{_tests(primary, 'primary')}, {_tests(len(comparisons) - primary, 'other')}. "
+        f"\"differs\": Holm p < {ALPHA}. \"equivalent\": the 90% interval lies inside "
+        f"the margin, +-{RETURN_MARGIN:g} for the final return and +-{RATE_MARGIN:g} for "
+        "the success rate (two one-sided tests at 5%). \"inconclusive\": neither, which "
+        "is not agreement."
     )
-    return "\n".join(
-        [_columns(rows, numeric=(2, 3, 6, 7)), "", textwrap.fill(notes, WIDTH)])
+    return "\n".join([_columns(rows, numeric=(2, 3, 5, 6)), "",
+                      textwrap.fill(notes, WIDTH)])
+
+
+def _equivalence_cell(row: Comparison) -> str:
+    if row.equivalence is None:
+        return "-"
+    equivalence, digits = row.equivalence, (1 if abs(row.equivalence.margin) >= 1 else 2)
+    return (f"[{equivalence.low:+.{digits}f}, {equivalence.high:+.{digits}f}] "
+            f"{'inside' if equivalence.shown else 'not inside'}")
+
+
+def _verdicts_text(pairs: list[tuple[ExperimentResults, ExperimentResults]],
+                   comparisons: list[Comparison]) -> str:
+    found = verdicts(pairs, comparisons)
+    rows = [("experiment", "final return shift [90%]", "P(equivalent | same code)",
+             "differs", "diverged", "verdict")]
+    for verdict in found:
+        equivalence = verdict.primary.equivalence
+        rows.append((verdict.tag,
+                     f"{equivalence.estimate:+.1f} [{equivalence.low:+.1f}, "
+                     f"{equivalence.high:+.1f}]",
+                     f"{verdict.equivalence_power:.2f}",
+                     ", ".join(verdict.differing) or "-",
+                     f"{verdict.diverged[0]} / {verdict.diverged[1]}", verdict.word))
+    counts = {word: sum(verdict.word == word for verdict in found)
+              for word in ("reproduced", "not reproduced", "inconclusive")}
+    title = (f"Verdicts. \"reproduced\": the final returns are equivalent (within "
+             f"+-{RETURN_MARGIN:g}) and no quantity differs; \"not reproduced\": some "
+             "quantity differs; \"inconclusive\": neither. Each equivalence test is at "
+             "5%, so \"every experiment reproduced\" would need all of them (the "
+             "intersection-union principle, no adjustment). P(equivalent | same code): "
+             "the chance of showing equivalence had both codes drawn their final returns "
+             "from the acteach runs (4 000 draws). Diverged runs: acteach / 2019. "
+             + ", ".join(f"{count} {word}" for word, count in counts.items()) + ".")
+    return "\n".join([textwrap.fill(title, WIDTH), _columns(rows, numeric=(2,))])
+
+
+def _pooled_text(pairs: list[tuple[ExperimentResults, ExperimentResults]]) -> str:
+    result = pooled(pairs)
+    ours = sum(len(first.runs) for first, _ in pairs)
+    old = sum(len(second.runs) for _, second in pairs)
+    return textwrap.fill(
+        f"Pooled over the {len(pairs)} experiments "
+        f"({ours} acteach runs, {old} of 2019), each compared within itself. Solved: "
+        f"Mantel-Haenszel common odds ratio {result.odds_ratio:.2f}, Cochran-Mantel-"
+        f"Haenszel p = {_p(result.rate_p)}. Final return: van Elteren's stratified "
+        f"rank test, Z = {result.return_z:+.2f} (positive: acteach ends higher), "
+        f"p = {_p(result.return_p)}.", WIDTH)
+
+
+def _power_text(pairs: list[tuple[ExperimentResults, ExperimentResults]],
+                comparisons: list[Comparison]) -> str:
+    """What the tests could detect at the runs' sizes (those of the first pair)."""
+    ours, old = len(pairs[0][0].runs), len(pairs[0][1].runs)
+    secondary = sum(not row.primary for row in comparisons)
+    primary = len(comparisons) - secondary
+    strictest = ALPHA / secondary
+    rates = "; ".join(
+        f"{low} against {high} with probability {fisher_power(low, high, ours, old):.2f} "
+        f"at {ALPHA} and "
+        f"{fisher_power(low, high, ours, old, strictest):.2f} at {ALPHA} / {secondary}"
+        for low, high in POWER_RATES)
+    return textwrap.fill(
+        f"Power, {ours} runs against {old}; a family's first threshold is {ALPHA} "
+        f"divided by its number of tests. Fisher's test detects true success rates of "
+        f"{rates}. The Mann-Whitney test detects a shift of normal values with "
+        f"probability 0.8 once it is {shift_for_power(ours, old):.1f} standard "
+        f"deviations at {ALPHA}, {shift_for_power(ours, old, ALPHA / primary):.1f} at "
+        f"{ALPHA} / {primary}. Equal success rates are shown within +-{RATE_MARGIN:g} "
+        f"with probability {rate_equivalence_power(0.5, ours, old, RATE_MARGIN):.2f} at "
+        f"a rate of 0.5: no outcome of {ours} and {old} runs could show a margin "
+        f"narrower than {narrowest_rate_margin(ours, old):.2f}.", WIDTH)
 
 
 def _five_seeds_text(pairs: list[tuple[ExperimentResults, ExperimentResults]]) -> str:
@@ -204,6 +180,10 @@ def _five_seeds_text(pairs: list[tuple[ExperimentResults, ExperimentResults]]) -
              f"{GROUP_SIZE} consecutive seeds, beside the essay's count and the "
              "2019 runs' count.")
     return "\n".join([textwrap.fill(title, WIDTH), _columns(rows, numeric=(3, 4, 5))])
+
+
+def _tests(count: int, kind: str) -> str:
+    return f"the {kind} test" if count == 1 else f"the {count} {kind} tests"
 
 
 def _columns(rows: list[tuple[str, ...]], numeric: tuple[int, ...]) -> str:

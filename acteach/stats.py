@@ -8,16 +8,17 @@ machine and every run.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
 import numpy as np
 
 
-def interquartile_mean(values: np.ndarray) -> np.ndarray | float:
+def interquartile_mean(values: np.ndarray, axis: int = -1) -> np.ndarray | float:
     """Mean of the values left after dropping the lowest and highest quarter (rounded
-    down), along the last axis."""
-    ordered = np.sort(np.asarray(values, dtype=float), axis=-1)
+    down), along ``axis``."""
+    ordered = np.sort(np.moveaxis(np.asarray(values, dtype=float), axis, -1), axis=-1)
     cut = ordered.shape[-1] // 4
     kept = ordered[..., cut:ordered.shape[-1] - cut]
     return kept.mean(axis=-1) if kept.ndim > 1 else float(kept.mean())
@@ -29,8 +30,8 @@ def bootstrap_interval(values: np.ndarray, statistic, confidence: float = 0.95,
     """The statistic, and a percentile-bootstrap interval from ``resamples`` resamples
     drawn with ``seed``.
 
-    ``statistic`` maps an array to a number along its last axis (as
-    :func:`interquartile_mean` or ``np.mean``).
+    ``statistic`` reduces an array along the axis it is given as ``axis``, as
+    :func:`interquartile_mean`, ``np.mean`` and ``np.median`` do.
     """
     values = np.asarray(values, dtype=float)
     resampled = _resampled(values, statistic, resamples, np.random.default_rng(seed))
@@ -60,11 +61,12 @@ def bootstrap_difference(first: Sequence[float], second: Sequence[float],
 
 def _resampled(values: np.ndarray, statistic, resamples: int,
                generator: np.random.Generator) -> np.ndarray:
-    """The statistic of ``resamples`` draws of ``len(values)`` values with replacement."""
+    """The statistic of ``resamples`` draws of ``len(values)`` values with replacement,
+    one per row."""
     if len(values) == 0:
         raise ValueError("cannot resample an empty set of values")
     draws = values[generator.integers(0, len(values), size=(resamples, len(values)))]
-    return statistic(draws, axis=-1) if statistic is np.mean else statistic(draws)
+    return statistic(draws, axis=-1)
 
 
 def _percentiles(resampled: np.ndarray, confidence: float) -> tuple[float, float]:
@@ -76,8 +78,9 @@ def _percentiles(resampled: np.ndarray, confidence: float) -> tuple[float, float
 def wilson_interval(successes: int, trials: int,
                     confidence: float = 0.95) -> tuple[float, float]:
     """Wilson score interval for a binomial proportion."""
-    if trials == 0:
-        return 0.0, 1.0
+    if trials < 1 or not 0 <= successes <= trials:
+        raise ValueError(f"a rate needs at least one trial and 0 <= successes <= trials, "
+                         f"got {successes} of {trials}")
     z = _normal_quantile(0.5 + confidence / 2.0)
     p = successes / trials
     centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
@@ -95,9 +98,9 @@ def newcombe_interval(successes_a: int, trials_a: int, successes_b: int, trials_
     Unlike the textbook interval it stays inside [-1, 1] and does not shrink to a point
     at 0/n or n/n.
     """
-    p_a, p_b = successes_a / trials_a, successes_b / trials_b
     low_a, high_a = wilson_interval(successes_a, trials_a, confidence)
     low_b, high_b = wilson_interval(successes_b, trials_b, confidence)
+    p_a, p_b = successes_a / trials_a, successes_b / trials_b
     difference = p_a - p_b
     return (difference, difference - math.hypot(p_a - low_a, high_b - p_b),
             difference + math.hypot(high_a - p_a, p_b - low_b))
@@ -141,11 +144,7 @@ def mann_whitney(first: Sequence[float], second: Sequence[float]) -> tuple[float
     approximation. ``U / (n m)`` is the probability that a value of ``first`` beats one
     of ``second``.
     """
-    first, second = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
-    if len(first) == 0 or len(second) == 0:
-        raise ValueError("both groups need at least one value")
-    if np.isnan(first).any() or np.isnan(second).any():
-        raise ValueError("values must not be NaN")
+    first, second = _two_groups(first, second)
     doubled = _doubled_midranks(np.concatenate([first, second]))
     observed_first = int(doubled[:len(first)].sum())
     u = observed_first / 2 - len(first) * (len(first) + 1) / 2
@@ -154,6 +153,64 @@ def mann_whitney(first: Sequence[float], second: Sequence[float]) -> tuple[float
     counts = _rank_sum_counts(doubled, smaller)
     tail = min(counts[:observed + 1].sum(), counts[observed:].sum())
     return float(u), min(1.0, 2 * tail / math.comb(len(doubled), smaller))
+
+
+def hodges_lehmann(first: Sequence[float], second: Sequence[float],
+                   confidence: float = 0.95) -> tuple[float, float, float]:
+    """The Hodges-Lehmann shift of ``first`` against ``second``, the median of the n m
+    differences x - y, and the interval of the shifts d that the exact Mann-Whitney test
+    of (x - d, y) at level 1 - ``confidence`` does not reject (Bauer 1972; R's
+    ``wilcox.test`` with ``conf.int``): the interval that matches the test.
+
+    Shifting ``first`` by d leaves U equal to the number of differences above d, so the
+    test accepts d between the c-th smallest and the c-th largest difference, c the
+    number of values U takes in the test's lower rejection tail. The tail is the law of U
+    without ties; with tied values the interval is the usual approximation. The interval
+    is infinite when the groups are too small for the test to reject at all.
+    """
+    first, second = _two_groups(first, second)
+    differences = np.sort(np.subtract.outer(first, second), axis=None)
+    cut = lower_tail_size(len(first), len(second), (1.0 - confidence) / 2.0)
+    low, high = ((-math.inf, math.inf) if cut == 0
+                 else (differences[cut - 1], differences[-cut]))
+    return float(np.median(differences)), float(low), float(high)
+
+
+@functools.lru_cache(maxsize=64)
+def u_distribution(size_a: int, size_b: int) -> np.ndarray:
+    """P(U = 0), ..., P(U = size_a size_b): the law of the Mann-Whitney U of two groups
+    of these sizes drawn from one continuous distribution (no ties)."""
+    smaller = min(size_a, size_b)
+    counts = _rank_sum_counts(np.arange(2, 2 * (size_a + size_b) + 1, 2), smaller)
+    # doubled rank sums of the smaller group, from the least, 2 (1 + ... + smaller), by 2
+    least = smaller * (smaller + 1)
+    counts = np.asarray(counts[least::2][:size_a * size_b + 1], dtype=float)
+    counts.flags.writeable = False
+    return counts / math.comb(size_a + size_b, smaller)
+
+
+def lower_tail_size(size_a: int, size_b: int, probability: float) -> int:
+    """How many of U's values, from 0 up, have together a probability of at most
+    ``probability`` under :func:`u_distribution`: the exact test's one-sided rejection
+    region at that level."""
+    tail = np.cumsum(u_distribution(size_a, size_b))
+    return int(np.count_nonzero(tail <= probability * (1.0 + 1e-9)))
+
+
+def midranks(values: Sequence[float]) -> np.ndarray:
+    """Each value's rank (1-based) among ``values``, tied values sharing the mean of
+    their ranks."""
+    return _doubled_midranks(np.asarray(values, dtype=float)) / 2.0
+
+
+def _two_groups(first: Sequence[float],
+                second: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    first, second = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
+    if len(first) == 0 or len(second) == 0:
+        raise ValueError("both groups need at least one value")
+    if np.isnan(first).any() or np.isnan(second).any():
+        raise ValueError("values must not be NaN")
+    return first, second
 
 
 def _doubled_midranks(values: np.ndarray) -> np.ndarray:
@@ -173,10 +230,10 @@ def _doubled_midranks(values: np.ndarray) -> np.ndarray:
 
 
 def _rank_sum_counts(doubled: np.ndarray, size: int) -> np.ndarray:
-    """How many subsets of ``size`` of the items have each (doubled) rank sum, as exact
-    Python integers."""
-    # Python ints: no overflow, exact
-    counts = np.zeros((size + 1, int(doubled.sum()) + 1), dtype=object)
+    """How many subsets of ``size`` of the items have each (doubled) rank sum, exactly."""
+    # no count exceeds C(items, size): 64-bit integers while that fits, Python's beyond
+    exact = np.int64 if math.comb(len(doubled), size) < 2**62 else object
+    counts = np.zeros((size + 1, int(doubled.sum()) + 1), dtype=exact)
     counts[0, 0] = 1
     for rank in doubled:
         counts[1:, rank:] = counts[1:, rank:] + counts[:-1, :counts.shape[1] - rank]
@@ -191,6 +248,8 @@ def holm(p_values: Sequence[float]) -> list[float]:
     between the tests: the smallest p-value is multiplied by the family's size m,
     the next by m - 1, and so on, each kept at least as large as the one before.
     """
+    if any(not 0.0 <= p <= 1.0 for p in p_values):  # NaN fails both comparisons
+        raise ValueError(f"p-values must lie in [0, 1], got {list(p_values)}")
     adjusted = [0.0] * len(p_values)
     running = 0.0
     for position, index in enumerate(sorted(range(len(p_values)),

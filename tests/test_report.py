@@ -2,12 +2,10 @@ import pytest
 
 from acteach import runner
 from acteach.original import load_2019_all
-from acteach.report import (QUANTITIES, MissingRunsError, cached_report, cached_results, compare, group_successes,
-                            report_text, seed_ranges)
+from acteach.report import MissingRunsError, cached_report, cached_results, group_successes, report_text, seed_ranges
 from acteach.results import ExperimentResults
 from acteach.runner import cache_run
 from acteach.specs import SPECS, VARIANTS
-from acteach.stats import fisher_exact, holm, mann_whitney
 from tests.test_results import run_with
 
 SOLVED = [100.0, 150.0, 200.0, 200.0, 200.0, 200.0, 200.0]
@@ -25,32 +23,6 @@ def pair():
     return ours, theirs
 
 
-def test_each_quantity_with_its_test():
-    rows = {row.quantity: row for row in compare([pair()])}
-    assert list(rows) == [quantity.name for quantity in QUANTITIES]
-    assert (rows["solved"].ours, rows["solved"].theirs) == ("6/10", "1/5")
-    assert rows["solved"].p_value == fisher_exact(6, 10, 1, 5) and rows["solved"].test == "Fisher exact"
-    assert (rows["reached 195"].ours, rows["collapsed"].ours, rows["collapsed"].theirs) == ("7/10", "3/10", "4/5")
-    assert rows["solved"].effect == "+0.40 [-0.11, +0.68]"  # statsmodels: -0.1126, 0.6838
-    # epochs to 195: 3, 3, ... (SOLVED reaches 200 in epoch 3), 7 (SLOW), never (the collapsed runs)
-    assert rows["epochs to 195"].p_value == pytest.approx(
-        mann_whitney([3] * 6 + [float("inf")] * 3 + [7], [3] + [float("inf")] * 4)[1])
-    assert (rows["epochs to 195"].ours, rows["epochs to 195"].theirs) == ("median 3", "never")
-    assert rows["epochs to 195"].effect == "P(sooner) 0.74"  # (6 * 4 + 6 / 2 + 4 + 12 / 2) / 50 pairs
-    assert rows["area under curve"].test == "Mann-Whitney"
-    assert rows["area under curve"].ours == f"{(6 * sum(SOLVED) + 3 * sum(COLLAPSED) + sum(SLOW)) / 70:.1f}"
-
-
-def test_holm_adjusts_over_the_whole_table():
-    pairs = [pair(), (experiment("OSHA-A", [SOLVED] * 30), experiment("OSHA-A", [COLLAPSED] * 5))]
-    rows = compare(pairs)
-    assert [row.adjusted_p for row in rows] == holm([row.p_value for row in rows])
-    by_name = {(row.tag, row.quantity): row for row in rows}
-    assert by_name["OSHA-A", "solved"].p_value == pytest.approx(1 / 324_632)  # 30/30 against 0/5
-    assert by_name["OSHA-A", "solved"].verdict == "differs"
-    assert by_name["BSHA-A", "solved"].verdict == "consistent"
-
-
 def test_five_seed_groups_are_disjoint_and_in_seed_order():
     ours = experiment("BSHA-A", [SOLVED] * 5 + [COLLAPSED, SOLVED, COLLAPSED, COLLAPSED, SOLVED] + [SOLVED] * 3)
     assert group_successes(ours) == [5, 2]  # the last three seeds make no group of five
@@ -63,15 +35,23 @@ def test_the_report_is_stable_plain_text():
     assert text == report_text([ours], {"BSHA-A": theirs})
     lines = text.splitlines()
     assert lines[:3] == [
-        "experiment  quantity           acteach   2019  acteach - 2019 [95%]  test              p  Holm p  verdict",
-        "BSHA-A      solved                6/10    1/5  +0.40 [-0.11, +0.68]  Fisher exact  0.282   0.601  consistent",
-        "            reached 195           7/10    1/5  +0.50 [-0.02, +0.75]  Fisher exact  0.119   0.594  consistent",
+        "experiment  quantity           acteach   2019  difference [95%]           p  Holm p  "
+        "equivalence [90%]          verdict",
+        "BSHA-A      final return *       200.0    9.4  +153.8 [+0.0, +190.6]  0.200   0.200  "
+        "[+0.0, +190.6] not inside  inconclusive",
+        "            solved                6/10    1/5  +0.40 [-0.11, +0.68]   0.282   0.601  "
+        "[-0.04, +0.66] not inside  inconclusive",
     ]
-    assert lines[4] == ("            epochs to 195     median 3  never  P(sooner) 0.74        Mann-Whitney  0.200"
-                        "   0.601  consistent")
+    assert lines[5] == ("            epochs to 195     median 3  never  P(sooner) 0.74         0.200   0.601  -"
+                        "                          inconclusive")
     prose = " ".join(lines)
     assert "acteach: 10 seeds (0-9); 2019: the 5 logged runs" in prose
-    assert "Holm-Bonferroni over the table's 5 tests (1 experiment x 5 quantities)" in prose
+    assert "Holm-Bonferroni within two families: the primary test, the 5 other tests." in prose
+    assert "0 reproduced, 0 not reproduced, 1 inconclusive." in prose
+    assert "BSHA-A      +153.8 [+0.0, +190.6]                          0.06  -        0 / 0     inconclusive" in lines
+    assert "Pooled" not in prose  # one experiment: nothing to pool
+    assert "0.2 against 0.8 with probability 0.49 at 0.05 and 0.27 at 0.05 / 5;" in prose
+    assert "no outcome of 10 and 5 runs could show a margin narrower than 0.35." in prose
     assert lines[-2:] == [
         "experiment  solved per group of 5 seeds  fewest-most  all seeds  essay  2019  groups as 2019",
         "BSHA-A      5 1                          1-5               6/10    1/5   1/5  1 of 2",
@@ -107,6 +87,6 @@ def test_cached_report_against_the_2019_runs(cache):
         cache_run(spec, run_with(SOLVED if seed % 2 else COLLAPSED, seed=seed))
     text = cached_report([spec], range(5))
     assert text == report_text([cached_results([spec], range(5))["OSHA-A"]], load_2019_all())
-    assert text.splitlines()[1].split()[:4] == ["OSHA-A", "solved", "2/5", "2/5"]
+    assert text.splitlines()[2].split()[:4] == ["solved", "2/5", "2/5", "+0.00"]
     with pytest.raises(ValueError, match="no 2019 runs of OSTWO-H-SL; the 2019 runs are of: BMCSP-A"):
         cached_report([VARIANTS["OSTWO-H-SL"]], range(5))

@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from acteach.stats import (bootstrap_difference, bootstrap_interval, fisher_exact, holm, interquartile_mean,
-                           mann_whitney, newcombe_interval, wilson_interval)
+from acteach.stats import (bootstrap_difference, bootstrap_interval, fisher_exact, hodges_lehmann, holm,
+                           interquartile_mean, lower_tail_size, mann_whitney, midranks, newcombe_interval,
+                           u_distribution, wilson_interval)
 
 SEEDS_30 = [0.346, 0.822, 0.33, -1.303, 0.905, 0.446, -0.537, 0.581, 0.365, 0.294, 0.028, 0.547, -0.736, -0.163,
             -0.482, 0.599, 0.04, -0.292, -0.782, -0.257, 0.008, -0.276, 1.294, 1.007, -2.711, -1.889, -0.175,
@@ -40,6 +41,13 @@ def test_bootstrap_is_seeded_and_brackets_the_statistic():
     assert estimate == pytest.approx((137.5 + 184.9 + 187.4) / 3)
     mean, low, high = bootstrap_interval(values, np.mean)
     assert low <= mean <= high
+
+
+def test_bootstrap_applies_any_reducer_to_each_resample():
+    median, low, high = bootstrap_interval(np.arange(30.0), np.median)
+    assert median == 14.5 and low < median < high
+    assert interquartile_mean(np.array([[1.0, 5.0], [2.0, 6.0], [3.0, 7.0], [100.0, 8.0]]), axis=0).tolist() == [
+        2.5, 6.5]
 
 
 def test_bootstrap_interval_is_unchanged_by_the_move_to_stats():
@@ -118,6 +126,33 @@ def test_newcombe_interval_against_statsmodels(counts, expected):
     difference, low, high = newcombe_interval(*counts)
     assert difference == pytest.approx(counts[0] / counts[1] - counts[2] / counts[3])
     assert (low, high) == pytest.approx(expected, rel=1e-9)
+
+
+def test_rates_need_trials_and_holm_needs_p_values():
+    with pytest.raises(ValueError, match="at least one trial"):
+        newcombe_interval(0, 0, 1, 5)
+    with pytest.raises(ValueError, match="0 <= successes <= trials, got 6 of 5"):
+        wilson_interval(6, 5)
+    with pytest.raises(ValueError, match=r"p-values must lie in \[0, 1\]"):
+        holm([0.01, math.nan, 0.02])
+
+
+def test_u_distribution_counts_every_split():
+    # n = 3, m = 4: the 35 splits by U, as tabulated by Mann and Whitney (1947)
+    assert (u_distribution(3, 4) * 35).round().tolist() == [1, 1, 2, 3, 4, 4, 5, 4, 4, 3, 2, 1, 1]
+    assert u_distribution(30, 5).sum() == pytest.approx(1.0) and len(u_distribution(5, 30)) == 151
+    assert lower_tail_size(3, 4, 2 / 35) == 2 and lower_tail_size(3, 4, 1.9 / 35) == 1
+    assert midranks([3.0, 1.0, 3.0, 2.0]).tolist() == [3.5, 1.0, 3.5, 2.0]
+
+
+def test_hodges_lehmann_interval_is_the_set_the_exact_test_accepts():
+    first, second = np.array(SEEDS_30), np.array(RUNS_5)
+    shift, low, high = hodges_lehmann(first, second)
+    assert shift == np.median(np.subtract.outer(first, second))
+    for edge, inside in ((low, +1), (high, -1)):
+        assert mann_whitney(first - (edge + inside * 1e-9), second)[1] >= 0.05
+        assert mann_whitney(first - (edge - inside * 1e-9), second)[1] < 0.05
+    assert hodges_lehmann([1.0, 2.0], [3.0, 4.0]) == (-2.0, -math.inf, math.inf)  # too few runs to reject
 
 
 def test_holm_against_statsmodels():
