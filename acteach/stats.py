@@ -151,7 +151,8 @@ def mann_whitney(first: Sequence[float], second: Sequence[float]) -> tuple[float
     smaller, observed = (len(first), observed_first) if len(first) <= len(second) else (
         len(second), int(doubled[len(first):].sum()))
     counts = _rank_sum_counts(doubled, smaller)
-    tail = min(counts[:observed + 1].sum(), counts[observed:].sum())
+    # Python integers, so that the division is rounded once, exactly as the fraction
+    tail = int(min(counts[:observed + 1].sum(), counts[observed:].sum()))
     return float(u), min(1.0, 2 * tail / math.comb(len(doubled), smaller))
 
 
