@@ -235,7 +235,10 @@ def plot_forest(rows: Sequence[str],
                                  (~filled, "white", legend[1])):
             axis.scatter(estimate[mask], positions[mask], s=34, facecolors=face,
                          edgecolors="black", zorder=3, label=name or None)
-        axis.set_yticks(positions, rows if index == 0 else [])
+        # the rows' names beside the first panel of each row of panels
+        spec = axis.get_subplotspec()
+        axis.set_yticks(positions, rows if (spec.is_first_col() if spec else index == 0)
+                        else [])
         axis.set_ylim(-0.6, len(rows) - 0.4)
         axis.grid(axis="x", alpha=0.3)
         axis.set_xlabel(label)

@@ -39,26 +39,6 @@ def bootstrap_interval(values: np.ndarray, statistic, confidence: float = 0.95,
     return float(statistic(values)), low, high
 
 
-def bootstrap_difference(first: Sequence[float], second: Sequence[float],
-                         statistic=np.mean,
-                         confidence: float = 0.95, resamples: int = 10_000,
-                         seed: int = 0) -> tuple[float, float, float]:
-    """The statistic of ``first`` minus that of ``second``, and a percentile-bootstrap
-    interval of the difference: each group is resampled on its own (its size kept),
-    ``resamples`` times, with one generator seeded by ``seed``.
-
-    A group of five values has only 126 distinct resamples, so with the 2019 runs on one
-    side the interval is coarse: it shows how far apart the groups are, not a precise
-    confidence statement.
-    """
-    first, second = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
-    generator = np.random.default_rng(seed)
-    differences = (_resampled(first, statistic, resamples, generator)
-                   - _resampled(second, statistic, resamples, generator))
-    low, high = _percentiles(differences, confidence)
-    return float(statistic(first) - statistic(second)), low, high
-
-
 def _resampled(values: np.ndarray, statistic, resamples: int,
                generator: np.random.Generator) -> np.ndarray:
     """The statistic of ``resamples`` draws of ``len(values)`` values with replacement,

@@ -85,3 +85,15 @@ def test_plot_forest_draws_a_line_per_effect_and_fills_the_dots_a_test_shows():
     assert sorted(hollow.get_offsets()[:, 0].tolist()) == [-0.2, 0.1]
     assert second.collections[1].get_offsets().tolist() == [[30.0, 1.0], [-1.0, 0.0]]
     assert [text.get_text() for text in second.get_legend().get_texts()] == ["shown", "not shown"]
+
+
+def test_plot_forest_in_a_grid_names_the_rows_beside_each_row_of_panels():
+    import matplotlib.pyplot as plt
+    rows = ["A: one", "B: one"]
+    figure, grid = plt.subplots(2, 2)
+    measures = {name: [(0.0, -1.0, 1.0), (1.0, 0.5, 1.5)] for name in ("a", "b", "c", "d")}
+    plot_forest(rows, measures, axes=list(grid.flat))
+    named = [bool([label.get_text() for label in axis.get_yticklabels() if label.get_text()])
+             for axis in grid.flat]
+    assert named == [True, False, True, False]
+    plt.close(figure)

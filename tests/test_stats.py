@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from acteach.stats import (bootstrap_difference, bootstrap_interval, fisher_exact, hodges_lehmann, holm,
+from acteach.stats import (bootstrap_interval, fisher_exact, hodges_lehmann, holm,
                            interquartile_mean, lower_tail_size, mann_whitney, midranks, newcombe_interval,
                            u_distribution, wilson_interval)
 
@@ -161,14 +161,3 @@ def test_holm_against_statsmodels():
     assert holm([]) == []
 
 
-def test_bootstrap_difference_is_seeded_and_brackets_the_difference():
-    first, second = np.array(SEEDS_30), np.array(RUNS_5)
-    estimate, low, high = bootstrap_difference(first, second)
-    assert (estimate, low, high) == bootstrap_difference(first, second)
-    assert estimate == pytest.approx(first.mean() - second.mean())
-    assert low < estimate < high < 0.0
-    assert bootstrap_difference([3.0] * 4, [1.0] * 3) == (2.0, 2.0, 2.0)
-    iqm, low, high = bootstrap_difference(first, second, statistic=interquartile_mean, resamples=500)
-    assert iqm == pytest.approx(interquartile_mean(first) - interquartile_mean(second)) and low < high
-    with pytest.raises(ValueError, match="empty"):
-        bootstrap_difference([], [1.0])
