@@ -18,6 +18,10 @@ Afterwards ``scripts/execute_notebooks.py`` writes the notebooks' outputs, repla
 what the test command retrains (``acteach.environment.retraining_sample``), and only if every run is the stored one bit
 for bit does it name the new code in the index, so that the stored runs replay again.
 
+``--add`` records runs beside the stored ones instead of replacing them, for runs that a notebook gained without
+any change to the training code: it executes nothing, keeps every stored run (the stored results must be this
+training code's), and adds what the cache holds, trained before with replay off.
+
 ``--check`` (the main job's last step) compares instead: every stored run is taken from the cache, or trained
 where the cache lacks it (replay off), and must have its stored result hash. It exits 1 when one differs, and
 writes nothing but the cache.
@@ -101,6 +105,18 @@ def cached_runs(directory: Path) -> dict[str, tuple[ExperimentSpec, list[RunResu
     return found
 
 
+def with_stored_runs(cached: dict[str, tuple[ExperimentSpec, list[RunResult]]]
+                     ) -> dict[str, tuple[ExperimentSpec, list[RunResult]]]:
+    """The stored runs, and the cache's beside them (a seed that is both stored and cached keeps the stored run:
+    the same training code computed both)."""
+    merged = {key: (stored.spec, dict(stored.runs)) for key, stored in store.stored_files().items()}
+    for key, (spec, runs) in cached.items():
+        by_seed = merged.setdefault(key, (spec, {}))[1]
+        for run in runs:
+            by_seed.setdefault(run.seed, run)
+    return {key: (spec, [by_seed[seed] for seed in sorted(by_seed)]) for key, (spec, by_seed) in merged.items()}
+
+
 def check() -> int:
     """Retrain (or take from the cache) every stored run and compare it with the stored one; print the verdict."""
     os.environ[store.REPLAY_VARIABLE] = "0"
@@ -149,6 +165,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="retrain every stored run (or take it from the cache) and compare (the main job)")
     parser.add_argument("--restamp", action="store_true",
                         help="after a change that keeps every number: retrain a sample and stamp the new code")
+    parser.add_argument("--add", action="store_true",
+                        help="keep the stored runs and add the cache's (the training code unchanged)")
     args = parser.parse_args(argv)
     if args.check:
         return check()
@@ -165,8 +183,14 @@ def main(argv: list[str] | None = None) -> int:
     execute_notebooks.kernel_environment()
     os.environ[store.REPLAY_VARIABLE] = "0"
     runner.run_many(environment.check_specs(), environment.CHECK_SEEDS)
-    failures = [] if args.no_execute else execute_all_notebooks(args.modes)
+    failures = [] if args.no_execute or args.add else execute_all_notebooks(args.modes)
     cached = cached_runs(runner.cache_dir())
+    if args.add:
+        if store.index().get("training_code") != runner.training_code():
+            print("record_results: the stored results are another training code's; record them all again "
+                  "instead of adding to them", file=sys.stderr)
+            return 1
+        cached = with_stored_runs(cached)
     header = {"environment": environment.current_environment(), "code_version": runner.code_version(),
               "training_code": runner.training_code()}
     record = store.write(store.data_dir(), dict(cached.values()), header)

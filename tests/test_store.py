@@ -103,3 +103,19 @@ def test_the_checksum_is_of_the_compressed_bytes(shipped):
     packed = (folder / store.RESULTS_FOLDER / f"{SPEC.key()}.json.gz").read_bytes()
     assert record["runs"][SPEC.key()]["sha256"] == hashlib.sha256(packed).hexdigest()
     assert json.loads(gzip.decompress(packed))["format"] == store.RESULTS_FORMAT
+
+
+def test_adding_runs_keeps_every_stored_run_and_adds_the_cached_ones(shipped):
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import record_results
+
+    other = get_spec("BSHA-A", quick=True)
+    cached = {SPEC.key(): (SPEC, [fake_run(0, value=5.0), fake_run(2)]),
+              other.key(): (other, [fake_run(3)])}
+    merged = record_results.with_stored_runs(cached)
+    spec, runs = merged[SPEC.key()]
+    assert spec == SPEC and [run.seed for run in runs] == [0, 1, 2]
+    assert runs[0].average_return[0] == 100.0  # the stored seed 0 is kept, not the cached one
+    assert [run.seed for run in merged[other.key()][1]] == [3]
