@@ -19,7 +19,7 @@ from .results import ExperimentResults
 from .runner import BOOK_SEEDS, load_cached
 from .specs import SPECS, ExperimentSpec
 
-WIDTH = 116
+WIDTH = 96
 """The width of the report's prose lines (its tables are as wide as their cells)."""
 
 GROUP_SIZE = 5
@@ -64,13 +64,16 @@ def report_text(ours: Iterable[ExperimentResults],
 
 def _comparison_text(pairs: list[tuple[ExperimentResults, ExperimentResults]],
                      comparisons: list[Comparison]) -> str:
-    header = ("experiment", "quantity", "acteach", "2019", "difference [95%]", "p",
-              "Holm p", "equivalence [90%]", "verdict")
-    rows = [header] + [(row.tag if index % len(QUANTITIES) == 0 else "",
-                        row.quantity + (" *" if row.primary else ""),
-                        row.ours, row.theirs, row.effect, _p(row.p_value),
-                        _p(row.adjusted_p), _equivalence_cell(row), row.verdict)
-                       for index, row in enumerate(comparisons)]
+    header = ("quantity", "acteach", "2019", "difference [95%]", "p", "Holm p", "verdict")
+    rows = [header] + [(row.quantity + (" *" if row.primary else ""), row.ours,
+                        row.theirs, row.effect, _p(row.p_value), _p(row.adjusted_p),
+                        row.verdict) for row in comparisons]
+    header_line, *lines = _columns(rows, numeric=(1, 2, 4, 5)).splitlines()
+    table = ["  " + header_line]
+    for index, (line, row) in enumerate(zip(lines, comparisons)):
+        if index % len(QUANTITIES) == 0:
+            table.append(row.tag)
+        table.append("  " + line)
     primary = sum(row.primary for row in comparisons)
     notes = (
         f"acteach: {_seeds_text(pairs)}; 2019: the 5 logged runs of each experiment "
@@ -81,30 +84,21 @@ def _comparison_text(pairs: list[tuple[ExperimentResults, ExperimentResults]],
         "Mann-Whitney test; P(sooner) is the share of (acteach, 2019) pairs of runs in "
         "which the acteach run reached 195 in fewer epochs, ties counting one half (a "
         "run that never reached 195 is the slowest). Holm-Bonferroni within two "
-        "families: "
-        f"{_tests(primary, 'primary')}, {_tests(len(comparisons) - primary, 'other')}. "
-        f"\"differs\": Holm p < {ALPHA}. \"equivalent\": the 90% interval lies inside "
-        f"the margin, +-{RETURN_MARGIN:g} for the final return and +-{RATE_MARGIN:g} for "
-        "the success rate (two one-sided tests at 5%). \"inconclusive\": neither, which "
-        "is not agreement."
+        f"families: {_tests(primary, 'primary')}, "
+        f"{_tests(len(comparisons) - primary, 'other')}. \"differs\": Holm p < {ALPHA}. "
+        "\"equivalent\": the 90% interval of the difference lies inside the margin, "
+        f"+-{RETURN_MARGIN:g} for the final return and +-{RATE_MARGIN:g} for the success "
+        "rate (two one-sided tests at 5%). \"inconclusive\": neither, which is not "
+        "agreement."
     )
-    return "\n".join([_columns(rows, numeric=(2, 3, 5, 6)), "",
-                      textwrap.fill(notes, WIDTH)])
-
-
-def _equivalence_cell(row: Comparison) -> str:
-    if row.equivalence is None:
-        return "-"
-    equivalence, digits = row.equivalence, (1 if abs(row.equivalence.margin) >= 1 else 2)
-    return (f"[{equivalence.low:+.{digits}f}, {equivalence.high:+.{digits}f}] "
-            f"{'inside' if equivalence.shown else 'not inside'}")
+    return "\n".join([*table, "", textwrap.fill(notes, WIDTH)])
 
 
 def _verdicts_text(pairs: list[tuple[ExperimentResults, ExperimentResults]],
                    comparisons: list[Comparison]) -> str:
     found = verdicts(pairs, comparisons)
-    rows = [("experiment", "final return shift [90%]", "P(equivalent | same code)",
-             "differs", "diverged", "verdict")]
+    rows = [("experiment", "final return shift [90%]", "P(equivalent)", "differs",
+             "diverged", "verdict")]
     for verdict in found:
         equivalence = verdict.primary.equivalence
         rows.append((verdict.tag,
@@ -119,9 +113,9 @@ def _verdicts_text(pairs: list[tuple[ExperimentResults, ExperimentResults]],
              f"+-{RETURN_MARGIN:g}) and no quantity differs; \"not reproduced\": some "
              "quantity differs; \"inconclusive\": neither. Each equivalence test is at "
              "5%, so \"every experiment reproduced\" would need all of them (the "
-             "intersection-union principle, no adjustment). P(equivalent | same code): "
-             "the chance of showing equivalence had both codes drawn their final returns "
-             "from the acteach runs (4 000 draws). Diverged runs: acteach / 2019. "
+             "intersection-union principle, no adjustment). P(equivalent): the chance of "
+             "showing equivalence had both codes drawn their final returns from the "
+             "acteach runs (4 000 draws). Diverged runs: acteach / 2019. "
              + ", ".join(f"{count} {word}" for word, count in counts.items()) + ".")
     return "\n".join([textwrap.fill(title, WIDTH), _columns(rows, numeric=(2,))])
 

@@ -104,8 +104,8 @@ def test_report_prints_the_table_from_the_cache(cache, capsys):
         cache_run(spec, fake_result(spec, seed, value=199.0 if seed else 9.4))
     assert main(["report", "BSHA-A", "--seeds", "0", "1", "2", "3", "4"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[1].split()[:5] == ["BSHA-A", "final", "return", "*", "199.0"]
-    assert lines[2].split()[:3] == ["solved", "4/5", "1/5"]
+    assert lines[1] == "BSHA-A" and lines[2].split()[:4] == ["final", "return", "*", "199.0"]
+    assert lines[3].split()[:3] == ["solved", "4/5", "1/5"]
     assert main(["report", "OSTWO-H-SL", "--seeds", "0"]) == 2
     assert capsys.readouterr().err.startswith("acteach: error: no 2019 runs of OSTWO-H-SL")
 

@@ -34,21 +34,19 @@ def test_the_report_is_stable_plain_text():
     text = report_text([ours], {"BSHA-A": theirs})
     assert text == report_text([ours], {"BSHA-A": theirs})
     lines = text.splitlines()
-    assert lines[:3] == [
-        "experiment  quantity           acteach   2019  difference [95%]           p  Holm p  "
-        "equivalence [90%]          verdict",
-        "BSHA-A      final return *       200.0    9.4  +153.8 [+0.0, +190.6]  0.200   0.200  "
-        "[+0.0, +190.6] not inside  inconclusive",
-        "            solved                6/10    1/5  +0.40 [-0.11, +0.68]   0.282   0.601  "
-        "[-0.04, +0.66] not inside  inconclusive",
+    assert lines[:4] == [
+        "  quantity           acteach   2019  difference [95%]           p  Holm p  verdict",
+        "BSHA-A",
+        "  final return *       200.0    9.4  +153.8 [+0.0, +190.6]  0.200   0.200  inconclusive",
+        "  solved                6/10    1/5  +0.40 [-0.11, +0.68]   0.282   0.601  inconclusive",
     ]
-    assert lines[5] == ("            epochs to 195     median 3  never  P(sooner) 0.74         0.200   0.601  -"
-                        "                          inconclusive")
+    assert lines[6] == "  epochs to 195     median 3  never  P(sooner) 0.74         0.200   0.601  inconclusive"
+    assert max(map(len, lines)) <= 96  # the book's column
     prose = " ".join(lines)
     assert "acteach: 10 seeds (0-9); 2019: the 5 logged runs" in prose
     assert "Holm-Bonferroni within two families: the primary test, the 5 other tests." in prose
     assert "0 reproduced, 0 not reproduced, 1 inconclusive." in prose
-    assert "BSHA-A      +153.8 [+0.0, +190.6]                          0.06  -        0 / 0     inconclusive" in lines
+    assert "BSHA-A      +153.8 [+0.0, +190.6]              0.06  -        0 / 0     inconclusive" in lines
     assert "Pooled" not in prose  # one experiment: nothing to pool
     assert "0.2 against 0.8 with probability 0.49 at 0.05 and 0.27 at 0.05 / 5;" in prose
     assert "no outcome of 10 and 5 runs could show a margin narrower than 0.35." in prose
@@ -87,6 +85,7 @@ def test_cached_report_against_the_2019_runs(cache):
         cache_run(spec, run_with(SOLVED if seed % 2 else COLLAPSED, seed=seed))
     text = cached_report([spec], range(5))
     assert text == report_text([cached_results([spec], range(5))["OSHA-A"]], load_2019_all())
-    assert text.splitlines()[2].split()[:4] == ["solved", "2/5", "2/5", "+0.00"]
+    assert text.splitlines()[1] == "OSHA-A"
+    assert text.splitlines()[3].split()[:4] == ["solved", "2/5", "2/5", "+0.00"]
     with pytest.raises(ValueError, match="no 2019 runs of OSTWO-H-SL; the 2019 runs are of: BMCSP-A"):
         cached_report([VARIANTS["OSTWO-H-SL"]], range(5))
