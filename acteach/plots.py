@@ -34,6 +34,22 @@ def metric_matrix(results: ExperimentResults, metric: str) -> np.ndarray:
     return matrix
 
 
+RUN_BAND = (0.1, 0.9)
+"""The quantiles of the runs that :func:`plot_against_2019` shades: where 80% of the
+book's runs lie, epoch by epoch, and so where one more run of the same code would fall
+80% of the time; the band a single 2019 run is read against (the mean's band is for
+means)."""
+
+
+def run_band(matrix: np.ndarray, quantiles: tuple[float, float] = RUN_BAND
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-epoch quantiles over seeds (NaN where no seed reached the epoch)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        low, high = np.nanquantile(matrix, quantiles, axis=0)
+    return low, high
+
+
 def mean_band(matrix: np.ndarray, confidence: float = 0.95, resamples: int = 2000,
               seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-epoch mean over seeds and a percentile-bootstrap interval of that mean
@@ -139,15 +155,18 @@ def plot_comparison(experiments: Sequence[ExperimentResults],
 
 def plot_against_2019(ours: ExperimentResults, theirs: ExperimentResults, axes=None):
     """Average return of one experiment: each 2019 run as a thin line, the mean over
-    the book's seeds with its 95% band; against epochs (left panel) and environment steps
-    (right panel). Returns the figure.
+    the book's seeds with its 95% band, and the band where 80% of the book's runs lie
+    (:data:`RUN_BAND`); against epochs (left panel) and environment steps (right panel).
+    Returns the figure.
 
     Against steps, each 2019 run sits at its own logged step counts and the mean
     at the seeds' mean step count. (The 2019 counter counts every simulated step,
     including the end of a batch's last episode that was cut off.)
     """
     figure, axes, own_figure = _panels(axes, 2)
-    mean, low, high = mean_band(metric_matrix(ours, "average_return"))
+    returns = metric_matrix(ours, "average_return")
+    mean, low, high = mean_band(returns)
+    runs_low, runs_high = run_band(returns)
     old_returns, old_steps = (metric_matrix(theirs, "average_return"),
                               metric_matrix(theirs, "env_steps"))
     for axis, x in zip(axes, ("epoch", "env_steps")):
@@ -156,6 +175,8 @@ def plot_against_2019(ours: ExperimentResults, theirs: ExperimentResults, axes=N
             axis.plot(position, returns, color="tab:red", linewidth=0.7, alpha=0.6,
                       label=f"2019 runs ({len(theirs.runs)})" if index == 0 else None)
         position = np.arange(1, len(mean) + 1) if x == "epoch" else _mean_steps(ours)
+        axis.fill_between(position, runs_low, runs_high, color="tab:blue", alpha=0.12,
+                          linewidth=0, label="80% of acteach runs")
         axis.plot(position, mean, color="black", linewidth=1.8,
                   label=f"acteach mean ({len(ours.runs)} seeds)")
         axis.fill_between(position, low, high, color="black", alpha=0.15, linewidth=0,

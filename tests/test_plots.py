@@ -1,3 +1,5 @@
+import warnings
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -6,8 +8,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from acteach.original import load_2019_all  # noqa: E402
-from acteach.plots import (mean_band, metric_matrix, plot_against_2019, plot_comparison, plot_experiment,  # noqa: E402
-                           plot_five_seeds, plot_forest)
+from acteach.plots import (mean_band, metric_matrix, plot_against_2019, plot_comparison,  # noqa: E402
+                           plot_experiment, plot_five_seeds, plot_forest, run_band)
 from acteach.results import ExperimentResults  # noqa: E402
 from acteach.specs import get_spec  # noqa: E402
 from tests.test_results import run_with  # noqa: E402
@@ -57,6 +59,17 @@ def test_plot_against_2019_draws_the_2019_runs_and_the_mean_against_epochs_and_s
     assert len(by_epoch.lines) == 5 + 1 + 1  # the 2019 runs, the mean, the solved line
     assert by_steps.lines[0].get_xdata().tolist() == original.runs[0].env_steps
     assert by_epoch.lines[5].get_label() == "acteach mean (3 seeds)"
+    bands = {collection.get_label(): collection for collection in by_epoch.collections}
+    assert set(bands) == {"80% of acteach runs", "95% interval"}
+
+
+def test_run_band_is_the_runs_quantiles_epoch_by_epoch():
+    matrix = np.array([[float(seed), 10.0 * seed] for seed in range(11)])
+    low, high = run_band(matrix)
+    assert low.tolist() == [1.0, 10.0] and high.tolist() == [9.0, 90.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an epoch no seed reached is NaN, silently
+        assert np.isnan(run_band(np.array([[1.0, np.nan], [3.0, np.nan]]))[0][1])
 
 
 def test_plot_five_seeds_marks_each_group_and_the_2019_and_essay_counts():
