@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .stats import (fisher_exact, hodges_lehmann, lower_tail_size, midranks,
-                    newcombe_interval, u_distribution)
+from .stats import (fisher_exact, hodges_lehmann, midranks, newcombe_interval,
+                    shift_interval, u_distribution)
 
 ALPHA = 0.05
 """The level of every test: a family's error rate for "differs" (after Holm's
@@ -139,14 +139,8 @@ def rank_test_power(shift: float, size_a: int, size_b: int, threshold: float = A
     group a is normal with mean ``shift`` and group b standard normal (the shift is
     Cohen's d): a Monte-Carlo estimate from ``samples`` pairs of groups drawn with
     ``seed``, its standard error at most 0.5 / sqrt(samples)."""
-    generator = np.random.default_rng(seed)
-    first = generator.standard_normal((samples, size_a, 1)) + shift
-    second = generator.standard_normal((samples, 1, size_b))
-    u = (first > second).sum(axis=(1, 2))
-    law = u_distribution(size_a, size_b)
-    lower, upper = np.cumsum(law), np.cumsum(law[::-1])[::-1]
-    p_values = np.minimum(1.0, 2.0 * np.minimum(lower[u], upper[u]))
-    return float(np.mean(p_values < threshold))
+    return _rejection_rate(*_normal_groups(size_a, size_b, samples, seed), shift,
+                           threshold)
 
 
 def shift_for_power(size_a: int, size_b: int, threshold: float = ALPHA,
@@ -156,10 +150,29 @@ def shift_for_power(size_a: int, size_b: int, threshold: float = ALPHA,
     Mann-Whitney test detects with probability ``power`` at ``threshold``
     (:func:`rank_test_power`, every shift on the same draws); infinite when no shift up
     to ``largest`` is (groups too small for the test to reject at that threshold)."""
+    first, second = _normal_groups(size_a, size_b)
     for multiple in range(1, int(round(largest / step)) + 1):
-        if rank_test_power(multiple * step, size_a, size_b, threshold) >= power:
+        if _rejection_rate(first, second, multiple * step, threshold) >= power:
             return round(multiple * step, 10)
     return math.inf
+
+
+def _normal_groups(size_a: int, size_b: int, samples: int = 20_000,
+                   seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    generator = np.random.default_rng(seed)
+    return (generator.standard_normal((samples, size_a, 1)),
+            generator.standard_normal((samples, 1, size_b)))
+
+
+def _rejection_rate(first: np.ndarray, second: np.ndarray, shift: float,
+                    threshold: float) -> float:
+    """The share of the pairs of groups (first shifted by ``shift``) on which the exact
+    test, from the law of U without ties, gives p < ``threshold``."""
+    u = (first + shift > second).sum(axis=(1, 2))
+    law = u_distribution(first.shape[1], second.shape[2])
+    lower, upper = np.cumsum(law), np.cumsum(law[::-1])[::-1]
+    p_values = np.minimum(1.0, 2.0 * np.minimum(lower[u], upper[u]))
+    return float(np.mean(p_values < threshold))
 
 
 def rate_equivalence_power(rate: float, trials_a: int, trials_b: int, margin: float,
@@ -182,12 +195,9 @@ def shift_equivalence_power(values: Sequence[float], size_a: int, size_b: int,
     generator = np.random.default_rng(seed)
     first = values[generator.integers(0, len(values), (samples, size_a, 1))]
     second = values[generator.integers(0, len(values), (samples, 1, size_b))]
-    differences = np.sort((first - second).reshape(samples, -1), axis=1)
-    cut = lower_tail_size(size_a, size_b, alpha)
-    if cut == 0:
-        return 0.0
-    return float(np.mean((differences[:, cut - 1] > -margin)
-                         & (differences[:, -cut] < margin)))
+    low, high = shift_interval((first - second).reshape(samples, -1), size_a, size_b,
+                               1.0 - 2.0 * alpha)
+    return float(np.mean((low > -margin) & (high < margin)))
 
 
 def _binomial(successes: int, trials: int, rate: float) -> float:

@@ -85,8 +85,11 @@ def _scored(measure: Callable[[RunResult], float]) -> Callable[[RunResult], floa
     return scored
 
 
+scored_final_return = _scored(RunResult.final_return)
+"""A run's final return, 0 for a run that diverged: the primary quantity's measure."""
+
 QUANTITIES = (
-    Quantity("final return", _scored(RunResult.final_return), "value",
+    Quantity("final return", scored_final_return, "value",
              margin=RETURN_MARGIN, primary=True),
     Quantity("solved", RunResult.solved, "count", margin=RATE_MARGIN),
     Quantity("reached 195", lambda run: run.epochs_to_solve() is not None, "count"),
@@ -94,6 +97,7 @@ QUANTITIES = (
     Quantity("epochs to 195", _never_is_last, "epochs"),
     Quantity("area under curve", _scored(RunResult.area_under_curve), "value"),
 )
+PRIMARY, SOLVED = QUANTITIES[:2]
 
 
 @dataclass(frozen=True)
@@ -180,7 +184,6 @@ class Verdict:
 
     tag: str
     primary: Comparison
-    rate: Comparison
     differing: tuple[str, ...]
     """The quantities whose test says "differs"."""
     diverged: tuple[int, int]
@@ -204,19 +207,18 @@ def verdicts(pairs: Sequence[tuple[ExperimentResults, ExperimentResults]],
     """The verdict of each pair, from :func:`compare`'s rows (computed when not
     given)."""
     comparisons = compare(pairs) if comparisons is None else comparisons
-    primary = next(quantity for quantity in QUANTITIES if quantity.primary)
     found = []
     for first, second in pairs:
         rows = {row.quantity: row for row in comparisons if row.tag == first.spec.tag}
         found.append(Verdict(
-            tag=first.spec.tag, primary=rows[primary.name], rate=rows["solved"],
+            tag=first.spec.tag, primary=rows[PRIMARY.name],
             differing=tuple(name for name, row in rows.items()
                             if row.verdict == "differs"),
             diverged=tuple(sum(run.diverged_at is not None for run in group.runs)
                            for group in (first, second)),
             equivalence_power=shift_equivalence_power(
-                [primary.measure(run) for run in first.runs], len(first.runs),
-                len(second.runs), primary.margin)))
+                [PRIMARY.measure(run) for run in first.runs], len(first.runs),
+                len(second.runs), PRIMARY.margin)))
     return found
 
 
@@ -236,11 +238,9 @@ class Pooled:
 
 def pooled(pairs: Sequence[tuple[ExperimentResults, ExperimentResults]]) -> Pooled:
     """Success and final return pooled over ``pairs``, one stratum per experiment."""
-    solved = next(quantity for quantity in QUANTITIES if quantity.name == "solved")
-    primary = next(quantity for quantity in QUANTITIES if quantity.primary)
-    tables = [(sum(map(solved.measure, first.runs)), len(first.runs),
-               sum(map(solved.measure, second.runs)), len(second.runs))
+    tables = [(sum(map(SOLVED.measure, first.runs)), len(first.runs),
+               sum(map(SOLVED.measure, second.runs)), len(second.runs))
               for first, second in pairs]
-    strata = [([primary.measure(run) for run in first.runs],
-               [primary.measure(run) for run in second.runs]) for first, second in pairs]
+    strata = [([PRIMARY.measure(run) for run in first.runs],
+               [PRIMARY.measure(run) for run in second.runs]) for first, second in pairs]
     return Pooled(*cochran_mantel_haenszel(tables), *van_elteren(strata))

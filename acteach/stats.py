@@ -150,11 +150,22 @@ def hodges_lehmann(first: Sequence[float], second: Sequence[float],
     is infinite when the groups are too small for the test to reject at all.
     """
     first, second = _two_groups(first, second)
-    differences = np.sort(np.subtract.outer(first, second), axis=None)
-    cut = lower_tail_size(len(first), len(second), (1.0 - confidence) / 2.0)
-    low, high = ((-math.inf, math.inf) if cut == 0
-                 else (differences[cut - 1], differences[-cut]))
+    differences = np.subtract.outer(first, second).ravel()
+    low, high = shift_interval(differences, len(first), len(second), confidence)
     return float(np.median(differences)), float(low), float(high)
+
+
+def shift_interval(differences: np.ndarray, size_a: int, size_b: int,
+                   confidence: float) -> tuple[np.ndarray, np.ndarray]:
+    """The ends of :func:`hodges_lehmann`'s interval from the ``size_a`` x ``size_b``
+    differences x - y along the last axis (any leading axes are groups side by side);
+    infinite when the test cannot reject."""
+    cut = lower_tail_size(size_a, size_b, (1.0 - confidence) / 2.0)
+    if cut == 0:
+        infinite = np.full(differences.shape[:-1], math.inf)
+        return -infinite, infinite
+    ordered = np.sort(differences, axis=-1)
+    return ordered[..., cut - 1], ordered[..., -cut]
 
 
 @functools.lru_cache(maxsize=64)
