@@ -90,7 +90,8 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=_positive, default=None,
                         help="worker processes (default: one per usable core)")
     parser.add_argument("--no-cache", action="store_true",
-                        help="train again even if the runs are cached")
+                        help=("train again even if the runs are cached "
+                              "(the new runs replace them)"))
     parser.add_argument("--ray", metavar="ADDRESS", default=None,
                         help=("train on the Ray cluster at ADDRESS "
                               f"(default: ${RAY_ADDRESS_VARIABLE}; else here)"))

@@ -18,6 +18,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from . import cpu
+from .cache import code_version
 from .record import RunResult
 from .specs import ExperimentSpec
 
@@ -34,7 +35,6 @@ def train_on_cluster(todo: Sequence[tuple[ExperimentSpec, int]], address: str,
                      bar) -> Iterator[tuple[ExperimentSpec, list[RunResult], float]]:
     """Yield (spec, runs, worker seconds) task by task as the cluster at ``address``
     finishes them."""
-    from . import runner
     from .schedule import plan
 
     ray = _import_ray(address)
@@ -44,7 +44,7 @@ def train_on_cluster(todo: Sequence[tuple[ExperimentSpec, int]], address: str,
         pinned = {"env_vars": dict(cpu.PINNED_ENVIRONMENT)}
         train_task = ray.remote(num_cpus=1, max_retries=0,
                                 runtime_env=pinned)(_train_task)
-        expected = runner.code_version()
+        expected = code_version()
         cores = max(1, int(ray.cluster_resources().get("CPU", 1)))
         waiting = plan(todo, cores)
         running: dict = {}
@@ -87,7 +87,6 @@ def _train_task(spec: ExperimentSpec, seeds: list[int]
     """What a Ray worker runs: the task, on the pinned path, with the code version it was
     computed with."""
     from .algorithms import train
-    from .runner import code_version
 
     cpu.check_pinned()
     start = time.perf_counter()

@@ -16,7 +16,8 @@ from .original import load_2019_all
 from .reproduction import (QUANTITIES, RATE_MARGIN, RETURN_MARGIN, Comparison, compare,
                            pooled, verdicts)
 from .results import ExperimentResults
-from .runner import BOOK_SEEDS, load_cached
+from .cache import load_cached
+from .runner import BOOK_SEEDS
 from .specs import SPECS, ExperimentSpec
 
 WIDTH = 96

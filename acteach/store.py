@@ -13,7 +13,7 @@ seed of every stored spec to prove that the code still computes them bit for bit
 the main job retrains everything and compares every run with its stored twin
 (``scripts/record_results.py --check``); and a reader can replay a full notebook
 in seconds anywhere. A stored run is replayed only while the index's training code is
-this code (:func:`acteach.runner.training_code`). ``scripts/record_results.py`` writes all
+this code (:func:`acteach.cache.training_code`). ``scripts/record_results.py`` writes all
 of it.
 """
 
@@ -77,7 +77,7 @@ def index() -> dict:
 def stored_run(spec: ExperimentSpec, seed: int, training_code: str) -> RunResult | None:
     """The stored run of ``spec`` and ``seed``, marked as replayed, or None when none
     is stored or the stored runs come from other training code than ``training_code``
-    (:func:`acteach.runner.training_code`: the library versions of the process that
+    (:func:`acteach.cache.training_code`: the library versions of the process that
     replays do not matter, the stored runs being the pinned environment's)."""
     record = index()
     entry = record["runs"].get(spec.key())

@@ -25,7 +25,8 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 from .results import ExperimentResults
-from .runner import BOOK_SEEDS, cache_path, check_seeds, run_many
+from .cache import cache_path
+from .runner import BOOK_SEEDS, check_seeds, run_many
 from .specs import ExperimentSpec, Quirks
 
 NOT_SWEPT = ("tag", "title", "observation", "note", "quirks")

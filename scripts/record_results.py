@@ -44,7 +44,7 @@ sys.path.insert(0, str(REPO / "scripts"))
 
 import execute_notebooks  # noqa: E402  (the executor of the notebooks, beside this script)
 
-from acteach import cpu, environment, runner, store  # noqa: E402
+from acteach import cpu, environment, cache, runner, store  # noqa: E402
 from acteach.record import RunResult  # noqa: E402
 from acteach.specs import ExperimentSpec  # noqa: E402
 
@@ -91,12 +91,12 @@ def execute_all_notebooks(modes: list[str]) -> list[str]:
 
 def cached_runs(directory: Path) -> dict[str, tuple[ExperimentSpec, list[RunResult]]]:
     """Every run of the current training code in the cache, by spec key: (spec, runs in seed order)."""
-    version = runner.code_version()
+    version = cache.code_version()
     found: dict[str, tuple[ExperimentSpec, list[RunResult]]] = {}
     for path in sorted(directory.glob(f"*/*-{version}.json")):
         stored = json.loads(path.read_text(encoding="utf-8"))
         spec = ExperimentSpec.from_dict(stored["spec"])
-        run = runner.load_cached(spec, stored["seed"], directory)
+        run = cache.load_cached(spec, stored["seed"], directory)
         if run is None:  # corrupted: load_cached has said so and removed it
             continue
         found.setdefault(spec.key(), (spec, []))[1].append(run)
@@ -133,7 +133,7 @@ def check() -> int:
                 else:
                     differing.append(f"{spec.tag} seed {run.seed}")
     print(f"stored results: {equal} runs recomputed bit for bit, {len(differing)} differ (training code "
-          f"{runner.code_version()}, stored {record['code_version']})")
+          f"{cache.code_version()}, stored {record['code_version']})")
     if differing:
         print("  differ: " + ", ".join(differing[:20]) + (" ..." if len(differing) > 20 else ""))
     return 0 if not differing else 1
@@ -149,9 +149,9 @@ def restamp() -> int:
         print(f"{len(differing)} of {len(runs)} retrained runs differ ({', '.join(differing[:10])}): this code "
               "computes other numbers; record the results again instead", file=sys.stderr)
         return 1
-    store.restamp(runner.code_version(), runner.training_code())
+    store.restamp(cache.code_version(), cache.training_code())
     print(f"{len(runs)} runs retrained bit for bit; the stored results are now stamped with training code "
-          f"{runner.code_version()} (was {record['code_version']})")
+          f"{cache.code_version()} (was {record['code_version']})")
     return 0
 
 
@@ -184,15 +184,15 @@ def main(argv: list[str] | None = None) -> int:
     os.environ[store.REPLAY_VARIABLE] = "0"
     runner.run_many(environment.check_specs(), environment.CHECK_SEEDS)
     failures = [] if args.no_execute or args.add else execute_all_notebooks(args.modes)
-    cached = cached_runs(runner.cache_dir())
+    cached = cached_runs(cache.cache_dir())
     if args.add:
-        if store.index().get("training_code") != runner.training_code():
+        if store.index().get("training_code") != cache.training_code():
             print("record_results: the stored results are another training code's; record them all again "
                   "instead of adding to them", file=sys.stderr)
             return 1
         cached = with_stored_runs(cached)
-    header = {"environment": environment.current_environment(), "code_version": runner.code_version(),
-              "training_code": runner.training_code()}
+    header = {"environment": environment.current_environment(), "code_version": cache.code_version(),
+              "training_code": cache.training_code()}
     record = store.write(store.data_dir(), dict(cached.values()), header)
     size = sum(path.stat().st_size for path in (store.data_dir() / store.RESULTS_FOLDER).glob("*.json.gz"))
     print(f"acteach/data: {sum(len(entry['hashes']) for entry in record['runs'].values())} runs of "

@@ -3,10 +3,10 @@ import sys
 
 import pytest
 
+from acteach.cache import cache_run, load_cached
 from acteach.cli import main
-from acteach.runner import cache_run, load_cached
 from acteach.specs import SPECS, get_spec
-from tests.test_runner import fake_result
+from tests.fakes import fake_result
 
 
 def test_list_shows_every_experiment(capsys):

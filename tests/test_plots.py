@@ -12,7 +12,7 @@ from acteach.plots import (mean_band, metric_matrix, plot_against_2019, plot_com
                            plot_experiment, plot_five_seeds, plot_forest, run_band)
 from acteach.results import ExperimentResults  # noqa: E402
 from acteach.specs import get_spec  # noqa: E402
-from tests.test_results import run_with  # noqa: E402
+from tests.fakes import run_with  # noqa: E402
 
 
 def experiment(tag="BMCSP-A"):

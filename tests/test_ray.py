@@ -13,13 +13,13 @@ from pathlib import Path
 
 import pytest
 
-from acteach import runner
+from acteach.cache import cache_path, cache_run, load_cached
 from acteach.cli import main
 from acteach.cluster import ClusterError
-from acteach.runner import RAY_ADDRESS_VARIABLE, cache_path, cache_run, load_cached, run_many
+from acteach.runner import RAY_ADDRESS_VARIABLE, run_many
 from acteach.specs import get_spec
 from acteach.sweeps import one_at_a_time
-from tests.test_runner import fake_result
+from tests.fakes import fake_result
 
 ONLINE = get_spec("OSPL-A").replace(max_epoch=2, stage_size=5)
 BATCH = get_spec("BBSPL-A").replace(max_epoch=3, batch_size=200, critic_steps=5)
@@ -121,7 +121,7 @@ def test_a_sweep_on_a_ray_cluster_computes_what_the_local_workers_compute(cluste
 
 def test_workers_of_another_code_version_are_refused(cluster, tmp_path, monkeypatch):
     monkeypatch.setenv("ACTEACH_CACHE", str(tmp_path))
-    monkeypatch.setattr(runner, "code_version", lambda: "elsewhere")  # this machine, not the workers, changes
+    monkeypatch.setattr("acteach.cluster.code_version", lambda: "elsewhere")  # this machine, not the workers, changes
     with pytest.raises(ClusterError, match="compute with other code or libraries .*here elsewhere"):
         run_many([ONLINE], [0, 1], ray_address=cluster, progress=False)
     assert not list(tmp_path.rglob("*.json"))

@@ -1,26 +1,11 @@
 import pytest
 
 from acteach import runner
+from acteach.cache import cache_run
 from acteach.original import load_2019_all
 from acteach.report import MissingRunsError, cached_report, cached_results, group_successes, report_text, seed_ranges
-from acteach.results import ExperimentResults
-from acteach.runner import cache_run
 from acteach.specs import SPECS, VARIANTS
-from tests.test_results import run_with
-
-SOLVED = [100.0, 150.0, 200.0, 200.0, 200.0, 200.0, 200.0]
-COLLAPSED = [20.0, 9.4, 9.4, 9.4, 9.4, 9.4, 9.4]
-SLOW = [20.0, 60.0, 120.0, 150.0, 170.0, 180.0, 196.0]
-
-
-def experiment(tag, curves):
-    return ExperimentResults(SPECS[tag], [run_with(curve, seed=seed) for seed, curve in enumerate(curves)])
-
-
-def pair():
-    ours = experiment("BSHA-A", [SOLVED] * 6 + [COLLAPSED] * 3 + [SLOW])
-    theirs = experiment("BSHA-A", [SOLVED] + [COLLAPSED] * 4)
-    return ours, theirs
+from tests.fakes import COLLAPSED, SOLVED, experiment, pair, run_with
 
 
 def test_five_seed_groups_are_disjoint_and_in_seed_order():

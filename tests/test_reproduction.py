@@ -3,8 +3,7 @@ import pytest
 from acteach.evidence import shift_equivalence
 from acteach.reproduction import DIVERGED_SCORE, QUANTITIES, compare, pooled, verdicts
 from acteach.stats import fisher_exact, hodges_lehmann, holm, mann_whitney
-from tests.test_report import COLLAPSED, SLOW, SOLVED, experiment, pair
-from tests.test_results import run_with
+from tests.fakes import COLLAPSED, SLOW, SOLVED, experiment, pair, run_with
 
 
 def test_each_quantity_with_its_test():

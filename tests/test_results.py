@@ -5,13 +5,7 @@ import pytest
 from acteach.record import RunResult
 from acteach.results import ExperimentResults, after_solving_text, returns_at_steps_text
 from acteach.specs import SPECS
-
-
-def run_with(returns, seed=0, diverged_at=None):
-    return RunResult(tag="BMCSP-A", spec_key="k", seed=seed, average_return=list(returns),
-                     actor_loss=[0.0] * len(returns), critic_loss=[0.0] * len(returns),
-                     env_steps=list(range(1, len(returns) + 1)), episode_returns=[], diverged_at=diverged_at,
-                     parameter_hash="h")
+from tests.fakes import run_with
 
 
 def test_final_return_and_success():

@@ -1,4 +1,3 @@
-import json
 import os
 import re
 import select
@@ -11,53 +10,13 @@ from pathlib import Path
 import pytest
 
 from acteach import runner
-from acteach.record import RunResult
 from acteach.algorithms import lane_groups
-from acteach.runner import BOOK_SEEDS, cache_path, cache_run, load_cached, run, run_many
+from acteach.cache import load_cached
+from acteach.runner import BOOK_SEEDS, run, run_many
 from acteach.schedule import makespan, plan, task_seconds
 from acteach.specs import SPECS, get_spec
 
 QUICK = get_spec("OSPL-A").replace(max_epoch=2, stage_size=5)
-
-
-def fake_result(spec, seed, value=123.0):
-    return RunResult(tag=spec.tag, spec_key=spec.key(), seed=seed, average_return=[value], actor_loss=[0.0],
-                     critic_loss=[0.0], env_steps=[1], episode_returns=[value], diverged_at=None,
-                     parameter_hash="fake")
-
-
-def test_finished_runs_are_cached_and_reused(cache):
-    first = run(QUICK, seeds=[0, 1], workers=1)
-    files = sorted(cache.rglob("*.json"))
-    assert len(files) == 2 and all(path.parent.name == "OSPL-A" for path in files)
-    record = json.loads(files[0].read_text())
-    assert record["format"] == "acteach-run/1" and record["spec"]["tag"] == "OSPL-A"
-    cache_run(QUICK, fake_result(QUICK, 1))  # a planted result proves the second call reads the cache
-    second = run(QUICK, seeds=[0, 1])
-    assert second.runs[0].result_hash() == first.runs[0].result_hash()
-    assert second.runs[1].parameter_hash == "fake"
-    assert not list(cache.rglob("*.tmp"))
-
-
-def test_the_cache_key_is_spec_seed_and_code(cache):
-    path = cache_path(QUICK, 3)
-    assert path.name == f"{QUICK.key()}-seed3-{runner.code_version()}.json"
-    assert cache_path(QUICK.replace(gamma=0.5), 3) != path
-    assert cache_path(QUICK.replace(note="prose"), 3) == path
-
-
-def test_corrupted_cache_file_is_reported_and_recomputed(cache):
-    cache_run(QUICK, fake_result(QUICK, 0))
-    path = cache_path(QUICK, 0)
-    record = json.loads(path.read_text())
-    record["result"]["average_return"] = [1.0]
-    path.write_text(json.dumps(record))
-    with pytest.warns(RuntimeWarning, match="is corrupted .*checksum.*recomputing OSPL-A seed 0"):
-        assert load_cached(QUICK, 0) is None
-    path.write_text("{not json")
-    with pytest.warns(RuntimeWarning, match="corrupted"):
-        result = run(QUICK, seeds=[0]).runs[0]
-    assert result.parameter_hash != "fake" and load_cached(QUICK, 0) == result
 
 
 def test_a_run_is_the_same_whichever_neighbours_and_workers_it_has(cache):
@@ -175,18 +134,3 @@ def test_finished_tasks_are_reported_with_their_seeds_and_seconds(cache):
     assert all(spec == QUICK and seconds > 0 for spec, _, seconds in reported)
     run_many([QUICK], seeds=[0, 1, 2, 3], on_task=lambda *task: reported.append(task))  # all cached: no task
     assert len(reported) == 2
-
-
-def test_the_code_version_reads_what_the_code_computes_not_what_it_says():
-    source = b'"""A module."""\nX = 1  # a comment\n\ndef f(a):\n    """Doc."""\n    return a + X\n'
-    reworded = b'"""Another docstring."""\n\nX = 1\n\n\ndef f(a):\n    """Other words."""  \n    return a + X\n'
-    changed = b'"""A module."""\nX = 2\n\ndef f(a):\n    """Doc."""\n    return a + X\n'
-    assert runner.computed_code(source) == runner.computed_code(reworded)
-    assert runner.computed_code(source) != runner.computed_code(changed)
-    only_a_docstring = runner.computed_code(b'def f():\n    """Nothing else."""\n')
-    assert "Pass" in only_a_docstring
-
-
-def test_the_training_modules_are_the_engine_and_what_it_imports():
-    assert runner.training_modules() == {"algorithms", "collection", "cpu", "envs", "lanes", "matmul", "networks",
-                                         "record", "returns", "specs"}

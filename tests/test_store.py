@@ -8,7 +8,8 @@ import json
 
 import pytest
 
-from acteach import environment, run, runner, store
+from acteach import environment, run, store
+from acteach.cache import code_version, load_cached, training_code
 from acteach.record import RunResult
 from acteach.specs import get_spec
 
@@ -28,8 +29,8 @@ def shipped(tmp_path, monkeypatch):
     store.index.cache_clear()
     store.load_file.cache_clear()
     record = store.write(tmp_path, {SPEC: [fake_run(1), fake_run(0)]},
-                         {"environment": {}, "code_version": runner.code_version(),
-                          "training_code": runner.training_code()})
+                         {"environment": {}, "code_version": code_version(),
+                          "training_code": training_code()})
     yield tmp_path, record
     store.index.cache_clear()
     store.load_file.cache_clear()
@@ -37,7 +38,7 @@ def shipped(tmp_path, monkeypatch):
 
 def test_a_stored_run_comes_back_bit_for_bit_marked_as_replayed(shipped):
     _, record = shipped
-    run_back = store.stored_run(SPEC, 0, runner.training_code())
+    run_back = store.stored_run(SPEC, 0, training_code())
     assert run_back.replayed and run_back.result_hash() == fake_run(0).result_hash()
     assert run_back.actor_loss[1] == 1 / 3 and run_back.critic_loss[1] == 1e-30
     assert record["runs"][SPEC.key()]["hashes"] == {"0": fake_run(0).result_hash(), "1": fake_run(1).result_hash()}
@@ -50,8 +51,8 @@ def test_packing_the_same_runs_gives_the_same_bytes():
 
 def test_nothing_is_replayed_for_other_training_code_another_seed_or_an_unstored_spec(shipped):
     assert store.stored_run(SPEC, 0, "other code") is None
-    assert store.stored_run(SPEC, 7, runner.training_code()) is None
-    assert store.stored_run(get_spec("OSPL-A"), 0, runner.training_code()) is None
+    assert store.stored_run(SPEC, 7, training_code()) is None
+    assert store.stored_run(get_spec("OSPL-A"), 0, training_code()) is None
 
 
 def test_the_runner_replays_only_when_asked(shipped, cache, monkeypatch):
@@ -74,7 +75,7 @@ def test_a_damaged_stored_file_is_a_one_line_error_naming_it_and_the_fix(shipped
     path = folder / store.RESULTS_FOLDER / f"{SPEC.key()}.json.gz"
     damage(path)
     with pytest.raises(store.StoreError) as raised:
-        store.stored_run(SPEC, 0, runner.training_code())
+        store.stored_run(SPEC, 0, training_code())
     text = str(raised.value)
     assert str(path) in text and message in text and "scripts/record_results.py" in text and "\n" not in text
 
@@ -95,7 +96,7 @@ def test_a_damaged_store_loses_no_run_already_trained(shipped, cache, monkeypatc
     (folder / store.RESULTS_FOLDER / f"{SPEC.key()}.json.gz").write_bytes(b"")
     with pytest.raises(store.StoreError):
         run(SPEC, [0], progress=False)
-    assert runner.load_cached(other, 0) is not None
+    assert load_cached(other, 0) is not None
 
 
 def test_the_checksum_is_of_the_compressed_bytes(shipped):

@@ -15,13 +15,14 @@ from __future__ import annotations
 import pytest
 
 from acteach import environment, runner, store
+from acteach.cache import code_version
 from acteach.specs import SPECS
 
 INDEX = store.index()
 
 
 def test_the_stored_results_are_stamped_with_this_training_code():
-    assert INDEX["code_version"] == runner.code_version(), (
+    assert INDEX["code_version"] == code_version(), (
         "the training code changed since the results were stored, so the notebooks would train instead of "
         "replaying: scripts/record_results.py --restamp if the numbers stay the same, else record them again")
 

@@ -8,13 +8,13 @@ import pytest
 
 from acteach import runner
 from acteach.algorithms import train
+from acteach.cache import cache_path, cache_run, load_cached
 from acteach.cli import main
-from acteach.runner import cache_path, cache_run, load_cached
 from acteach.specs import CORRECTED, SPECS, get_spec
 from acteach.studies import (DETAILS_CI, QUIRK_FIELDS, SENSITIVITY, SENSITIVITY_CI, affects, details, sensitivity,
                              study, switched)
 from acteach.sweeps import Sweep, format_value, grid, one_at_a_time, parse_axis, point
-from tests.test_runner import fake_result
+from tests.fakes import fake_result
 
 OSPL = get_spec("OSPL-A")
 TINY = OSPL.replace(max_epoch=2, stage_size=5)
