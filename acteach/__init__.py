@@ -23,8 +23,8 @@ pin_this_process()
 from .record import RunResult  # noqa: E402
 from .results import ExperimentResults  # noqa: E402
 from .runner import run, run_many  # noqa: E402
-from .specs import (ALIASES, SPECS, VARIANTS, ExperimentSpec, Quirks,  # noqa: E402
-                    get_spec)
+from .experiments import ALIASES, SPECS, VARIANTS, get_spec  # noqa: E402
+from .specs import ExperimentSpec, Quirks  # noqa: E402
 
 __version__ = "0.1.0"
 __all__ = ["ALIASES", "SPECS", "VARIANTS", "ExperimentResults", "ExperimentSpec",

@@ -4,8 +4,11 @@ to be read top to bottom.
 The book shows this file beside its equations. It computes what the training engine
 (:mod:`acteach.algorithms`) computes, the plain way: ``torch.nn`` modules, autograd,
 a gymnasium loop, one run at a time. (The engine trains many seeds side by side with
-hand-written gradients: fast, and hard to read.) Tests check that one update of each gives
-the same numbers to float32 rounding, and that both play the same episodes.
+hand-written gradients: fast, and hard to read.) Both follow the same rules, stated
+once in :mod:`acteach.rules` (the layout, the initialisation, where V(s_{t+1}) counts
+as 0, TF1's Adam) and :mod:`acteach.returns` (the targets and the advantage); each 2019
+quirk is a branch on ``spec.quirks`` there or here. Tests check that one update of each
+gives the same numbers to float32 rounding, and that both play the same episodes.
 
 A run is a function of (spec, seed): the weights come from the run's network seed,
 and every episode draws its start state and the uniform numbers that pick its actions from
@@ -15,8 +18,6 @@ discount gamma, policy pi(a|s), critic V(s), targets y_t.
 
 from __future__ import annotations
 
-import math
-import time
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -27,13 +28,16 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from .envs import (ACTION_COUNT, OBSERVATION_SIZE, episode_streams, network_seed,
-                   sample_action)
-from .record import RunResult
+from .cpu import set_training_threads
+from .envs import episode_streams, network_seed, sample_action
+from .record import RunLog, RunResult
+from .returns import advantage, bootstrap_targets, reward_to_go_elementwise
+from .rules import (ADAM_EPSILON, initialize_kernel, layout, standardized_advantages,
+                    stops_bootstrapping, tf1_adam_step, zeroes_chunk_end)
 from .specs import ExperimentSpec
 
 
-def mlp(sizes: list[int], activation: nn.Module,
+def mlp(sizes: tuple[int, ...], activation: nn.Module,
         activate_output: bool = False) -> nn.Sequential:
     """Dense layers sizes[0] -> ... -> sizes[-1], ``activation`` between them
     (and after the last, if asked)."""
@@ -45,35 +49,18 @@ def mlp(sizes: list[int], activation: nn.Module,
 
 class ActorCritic(nn.Module):
     """The actor's logits and the critic's V(s): logits = actor_head(trunk(s)),
-    V(s) = critic_head(trunk(s)).
-
-    ``split``: no trunk, two separate networks. ``shared_lower``: the first hidden layer
-    is the trunk. ``shared``: the trunk is the whole policy network, and the value is
-    one linear unit on its two logits (2019) or on its last hidden layer
-    (``quirks.value_head="hidden"``).
-    """
+    V(s) = critic_head(trunk(s)), in the layout of :func:`acteach.rules.layout`
+    (an absent part is the identity)."""
 
     def __init__(self, spec: ExperimentSpec) -> None:
         super().__init__()
         activation = {
             "relu": nn.ReLU(), "tanh": nn.Tanh(),
             "leaky_relu": nn.LeakyReLU(spec.quirks.leaky_relu_slope)}[spec.activation]
-        s, a, hidden = OBSERVATION_SIZE, ACTION_COUNT, list(spec.hidden)
-        if spec.network == "split":
-            self.trunk = nn.Identity()
-            self.actor_head, self.critic_head = (mlp([s, *hidden, a], activation),
-                                                 mlp([s, *hidden, 1], activation))
-        elif spec.network == "shared_lower":
-            self.trunk = mlp([s, hidden[0]], activation, activate_output=True)
-            self.actor_head, self.critic_head = (mlp([*hidden, a], activation),
-                                                 mlp([*hidden, 1], activation))
-        elif spec.quirks.value_head == "logits":
-            self.trunk, self.actor_head = mlp([s, *hidden, a], activation), nn.Identity()
-            self.critic_head = mlp([a, 1], activation)
-        else:
-            self.trunk = mlp([s, *hidden], activation, activate_output=True)
-            self.actor_head, self.critic_head = (mlp([hidden[-1], a], activation),
-                                                 mlp([hidden[-1], 1], activation))
+        trunk, actor, critic, activate_trunk = layout(spec)
+        self.trunk = mlp(trunk, activation, activate_trunk) if trunk else nn.Identity()
+        self.actor_head = mlp(actor, activation) if actor else nn.Identity()
+        self.critic_head = mlp(critic, activation)
 
     def logits(self, obs: Tensor) -> Tensor:
         """pi(.|s) = softmax(logits)."""
@@ -91,19 +78,12 @@ class ActorCritic(nn.Module):
 
 @torch.no_grad()
 def initialize(agent: ActorCritic, init: str, generator: torch.Generator) -> None:
-    """TF1's kernels (Glorot-uniform, or truncated He-normal) and zero biases,
-    trunk first, as the engine draws them. TF's kernel is (fan_in, fan_out),
-    ``nn.Linear.weight`` its transpose: drawn in TF's shape, it takes the generator's
-    numbers in the engine's order."""
+    """TF1's kernels (:func:`acteach.rules.initialize_kernel`) and zero biases, trunk
+    first, as the engine draws them. TF's kernel is (fan_in, fan_out),
+    ``nn.Linear.weight`` its transpose."""
     for layer in agent.layers(agent.trunk, agent.actor_head, agent.critic_head):
         kernel = torch.empty(layer.in_features, layer.out_features)
-        if init == "glorot_uniform":
-            nn.init.xavier_uniform_(kernel, generator=generator)
-        else:
-            # TF's correction for the cut tails
-            std = math.sqrt(2.0 / layer.in_features) / 0.87962566103423978
-            nn.init.trunc_normal_(kernel, 0.0, std, -2 * std, 2 * std,
-                                  generator=generator)
+        initialize_kernel(kernel, init, generator)
         layer.weight.copy_(kernel.T)
         layer.bias.zero_()
 
@@ -116,25 +96,20 @@ def flat_parameters(agent: ActorCritic) -> Tensor:
 
 
 class TF1Adam(torch.optim.Adam):
-    """Adam as TensorFlow 1 computes it: theta <- theta - lr_t m / (sqrt(v) + eps),
-    lr_t = lr sqrt(1 - beta2^t) / (1 - beta1^t). TF1 adds eps before the bias correction,
-    PyTorch after it: this is PyTorch's Adam with eps / sqrt(1 - beta2^t) in place of eps,
-    and differs from it only where gradients are about that small."""
+    """Adam as TensorFlow 1 computes it (:func:`acteach.rules.tf1_adam_step`): PyTorch's
+    Adam with eps / sqrt(1 - beta2^t) in place of eps, which differs from it only where
+    gradients are about that small."""
 
     @torch.no_grad()
     def step(self) -> None:
         for group in self.param_groups:
-            beta1, beta2 = group["betas"]
             for p in (p for p in group["params"] if p.grad is not None):
                 state = self.state[p]
                 if not state:
                     state.update(step=0, m=torch.zeros_like(p), v=torch.zeros_like(p))
                 state["step"] += 1
-                lr_t = (group["lr"] * math.sqrt(1.0 - beta2 ** state["step"])
-                        / (1.0 - beta1 ** state["step"]))
-                state["m"].mul_(beta1).add_(p.grad, alpha=1.0 - beta1)
-                state["v"].mul_(beta2).addcmul_(p.grad, p.grad, value=1.0 - beta2)
-                p.addcdiv_(state["m"], state["v"].sqrt().add_(group["eps"]), value=-lr_t)
+                tf1_adam_step(p, p.grad, state["m"], state["v"], state["step"],
+                              group["lr"], group["betas"], group["eps"])
 
 
 def make_agent(spec: ExperimentSpec, seed: int) -> tuple[ActorCritic, TF1Adam, TF1Adam]:
@@ -144,29 +119,9 @@ def make_agent(spec: ExperimentSpec, seed: int) -> tuple[ActorCritic, TF1Adam, T
     initialize(agent, spec.quirks.init, torch.Generator().manual_seed(network_seed(seed)))
     actor = [*agent.trunk.parameters(), *agent.actor_head.parameters()]
     critic = [*agent.trunk.parameters(), *agent.critic_head.parameters()]
-    return agent, TF1Adam(actor, lr=spec.actor_lr), TF1Adam(critic, lr=spec.critic_lr)
-
-
-def reward_to_go(rewards: list[float], gamma: float) -> list[float]:
-    """Monte-Carlo targets G_t = sum_{k >= t} gamma^(k-t) r_k of one whole episode,
-    by G_t = r_t + gamma G_{t+1}."""
-    returns, following = [], 0.0
-    for reward in reversed(rewards):
-        following = reward + gamma * following
-        returns.append(following)
-    return returns[::-1]
-
-
-def bootstrap_targets(rewards: Tensor, next_values: Tensor, bootstrap_mask: Tensor,
-                      gamma: float) -> Tensor:
-    """One-step targets y_t = r_t + gamma V(s_{t+1}), with V(s_{t+1}) taken as 0 where
-    the bootstrap mask is 0."""
-    return rewards + gamma * bootstrap_mask * next_values
-
-
-def advantage(targets: Tensor, values: Tensor) -> Tensor:
-    """A_t = y_t - V(s_t): how much better the action did than the critic expected."""
-    return targets - values
+    return agent, *(TF1Adam(parameters, lr=lr, eps=ADAM_EPSILON)
+                    for parameters, lr in ((actor, spec.actor_lr),
+                                           (critic, spec.critic_lr)))
 
 
 def actor_loss(logits: Tensor, actions: Tensor, advantages: Tensor) -> Tensor:
@@ -244,14 +199,6 @@ def run_episode(env: gym.Env, agent: ActorCritic, seed: int,
         obs = next_obs
 
 
-def ends_bootstrap(transition: Transition, terminal: str) -> bool:
-    """Whether V(s_{t+1}) counts as 0 (``quirks.terminal``): after a fall or
-    the time limit (2019, "done"), after a fall only ("terminated"), or never
-    (the 2019 two-input agent)."""
-    return {"done": transition.terminated or transition.truncated,
-            "terminated": transition.terminated, "never": False}[terminal]
-
-
 def make_batch(transitions: list[Transition], spec: ExperimentSpec,
                returns: list[float] | None = None) -> Batch:
     """The transitions as tensors, with their bootstrap mask."""
@@ -261,7 +208,7 @@ def make_batch(transitions: list[Transition], spec: ExperimentSpec,
                                       dtype=torch.float32),
                  next_obs=torch.from_numpy(np.stack([t.next_obs for t in transitions])),
                  bootstrap_mask=torch.tensor(
-                     [float(not ends_bootstrap(t, spec.quirks.terminal))
+                     [float(not stops_bootstrapping(spec, t.terminated, t.truncated))
                       for t in transitions]),
                  returns=(None if returns is None
                           else torch.tensor(returns, dtype=torch.float32)))
@@ -283,7 +230,7 @@ def collect_batch(env: gym.Env, agent: ActorCritic, spec: ExperimentSpec, seed: 
     transitions = [transition for episode in episodes for transition in episode]
     gamma = spec.gamma if spec.discounted else 1.0
     returns = [g for episode in episodes
-               for g in reward_to_go([t.reward for t in episode], gamma)]
+               for g in reward_to_go_elementwise([t.reward for t in episode], gamma)]
     if spec.quirks.cut_last_episode:
         transitions, returns = transitions[:spec.batch_size], returns[:spec.batch_size]
     return make_batch(transitions, spec,
@@ -295,7 +242,7 @@ def online_chunk(transitions: list[Transition], spec: ExperimentSpec) -> Batch:
     (``zero_bootstrap_at_chunk_end``) took V(s_{t+1}) as 0 for a chunk's last transition,
     also where the chunk ended mid-episode."""
     batch = make_batch(transitions, spec)
-    if spec.target == "bootstrap" and spec.quirks.zero_bootstrap_at_chunk_end:
+    if zeroes_chunk_end(spec):
         batch.bootstrap_mask[-1] = 0.0
     return batch
 
@@ -319,9 +266,9 @@ def adam_step(optimizer: TF1Adam, loss: Tensor) -> Tensor:
 def step_actor(agent: ActorCritic, optimizer: TF1Adam, batch: Batch, advantages: Tensor,
                spec: ExperimentSpec) -> Tensor:
     """One Adam step on L_actor; returns the loss before the step."""
-    if spec.quirks.normalize_advantage:  # standardised over the batch
-        advantages = ((advantages - advantages.mean())
-                      / (advantages.std(correction=0) + 1e-8))
+    if spec.quirks.normalize_advantage:
+        advantages = standardized_advantages(
+            advantages, torch.full_like(advantages, 1.0 / len(advantages)))
     return adam_step(optimizer,
                      actor_loss(agent.logits(batch.obs), batch.actions, advantages))
 
@@ -370,48 +317,11 @@ def update(agent: ActorCritic, actor_optimizer: TF1Adam, critic_optimizer: TF1Ad
     return logged_actor_loss.item(), logged_critic_loss.item()
 
 
-class Log:
-    """What the 2019 code logged per epoch: the average return, both losses and the
-    environment steps so far."""
-
-    def __init__(self, spec: ExperimentSpec, seed: int) -> None:
-        self.spec, self.seed, self.started, self.diverged_at = (
-            spec, seed, time.perf_counter(), None)
-        self.average_return, self.actor_loss, self.critic_loss = [], [], []
-        self.env_steps, self.episode_returns = [], []
-
-    def epoch(self, returns: list[float], losses: list[tuple[float, float]],
-              steps: int) -> bool:
-        """Record an epoch: its episodes' returns and the means of its updates'
-        (actor, critic) losses. False when the run is over: after ``max_epoch`` epochs,
-        or at a NaN or infinite loss (diverged; not recorded)."""
-        actor_loss, critic_loss = (sum(column) / len(losses) for column in zip(*losses))
-        if not (math.isfinite(actor_loss) and math.isfinite(critic_loss)):
-            self.diverged_at = len(self.average_return)
-            return False
-        self.episode_returns += returns
-        self.average_return.append(sum(returns) / len(returns))
-        self.actor_loss.append(actor_loss)
-        self.critic_loss.append(critic_loss)
-        self.env_steps.append(sum(self.env_steps[-1:]) + steps)
-        return len(self.average_return) < self.spec.max_epoch
-
-    def result(self, agent: ActorCritic) -> RunResult:
-        return RunResult(tag=self.spec.tag, spec_key=self.spec.key(), seed=self.seed,
-                         average_return=self.average_return, actor_loss=self.actor_loss,
-                         critic_loss=self.critic_loss, env_steps=self.env_steps,
-                         episode_returns=self.episode_returns,
-                         diverged_at=self.diverged_at,
-                         parameter_hash=RunResult.hash_parameters(
-                             flat_parameters(agent).numpy()),
-                         wall_seconds=time.perf_counter() - self.started)
-
-
 def train_batch(spec: ExperimentSpec, seed: int) -> RunResult:
     """Essay Algorithm 1: collect a batch of whole episodes with the current policy,
     then learn from it once."""
     env, (agent, actor_optimizer, critic_optimizer), log = (
-        make_env(spec), make_agent(spec, seed), Log(spec, seed))
+        make_env(spec), make_agent(spec, seed), RunLog(spec, seed))
     played, running = 0, True
     while running:
         # 1. run the policy
@@ -420,15 +330,16 @@ def train_batch(spec: ExperimentSpec, seed: int) -> RunResult:
         # 2.-5. evaluate A, improve pi, fit V (in the order of quirks.update_order)
         losses = update(agent, actor_optimizer, critic_optimizer, batch, spec)
         running = log.epoch([sum(t.reward for t in episode) for episode in episodes],
-                            [losses], steps=sum(map(len, episodes)))
-    return log.result(agent)
+                            *losses, steps=sum(map(len, episodes)))
+    log.finish(flat_parameters(agent).numpy())
+    return log.result()
 
 
 def train_online(spec: ExperimentSpec, seed: int) -> RunResult:
     """Essay Algorithm 2: learn while acting, from every ``batch_size`` steps and at every
     episode's end. An epoch is ``stage_size`` episodes, a unit of logging only."""
     env, (agent, actor_optimizer, critic_optimizer), log = (
-        make_env(spec), make_agent(spec, seed), Log(spec, seed))
+        make_env(spec), make_agent(spec, seed), RunLog(spec, seed))
     played, running = 0, True
     while running:
         returns, losses, steps = [], [], 0
@@ -447,14 +358,15 @@ def train_online(spec: ExperimentSpec, seed: int) -> RunResult:
             returns.append(sum(t.reward for t in episode))
             steps += len(episode)
             played += 1
-        running = log.epoch(returns, losses, steps)
-    return log.result(agent)
+        # the epoch logs its updates' mean losses
+        running = log.epoch(returns, *(sum(column) / len(losses)
+                                       for column in zip(*losses)), steps)
+    log.finish(flat_parameters(agent).numpy())
+    return log.result()
 
 
 def train(spec: ExperimentSpec, seed: int) -> RunResult:
     """One run of ``spec`` with ``seed``: what the engine computes for that seed,
     one step at a time."""
-    torch.set_num_threads(1)
-    # values below 1e-38 count as 0, as in TensorFlow's CPU kernels and the engine
-    torch.set_flush_denormal(True)
+    set_training_threads()
     return (train_batch if spec.algorithm == "batch" else train_online)(spec, seed)

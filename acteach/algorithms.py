@@ -19,10 +19,12 @@ import torch
 from torch import Tensor
 
 from .collection import Transitions, parallel_episodes
-from .lanes import EpochCallback, Lanes
+from .cpu import set_training_threads
+from .lanes import MIN_LANES, EpochCallback, Lanes
 from .networks import ActorCritic, Adam
 from .record import RunResult
 from .returns import advantage, bootstrap_targets
+from .rules import standardized_advantages
 from .specs import ExperimentSpec
 
 CACHE_BYTES = 4 * 2**20
@@ -76,9 +78,7 @@ def step_actor(net: ActorCritic, actor_opt: Adam, data: Transitions, advantages:
     """One Adam step on L_actor = -mean log pi(a_t|s_t) A_t; returns the loss before
     the step."""
     if spec.quirks.normalize_advantage:
-        mean = (advantages * data.row_weights).sum(1, keepdim=True)
-        spread = ((advantages - mean) ** 2 * data.row_weights).sum(1, keepdim=True).sqrt()
-        advantages = (advantages - mean) / (spread + 1e-8)
+        advantages = standardized_advantages(advantages, data.row_weights)
     loss = net.policy_loss_backward(data.obs, data.actions, advantages, data.row_weights)
     actor_opt.step()
     return loss
@@ -145,8 +145,8 @@ def lane_groups(spec: ExperimentSpec, seeds: Sequence[int]) -> list[list[int]]:
         return [seeds]
     # bytes of one lane's widest float32 activation block
     widest = spec.batch_size * max(spec.hidden) * 4
-    # at least two: a group of one would need a spare lane
-    fitting = max(2, CACHE_BYTES // widest)
+    # a smaller group would train beside spare lanes
+    fitting = max(MIN_LANES, CACHE_BYTES // widest)
     count = max(1, len(seeds) // fitting)
     return [seeds[group * len(seeds) // count:(group + 1) * len(seeds) // count]
             for group in range(count)]
@@ -156,11 +156,7 @@ def train(spec: ExperimentSpec, seeds: Sequence[int],
           on_epoch: EpochCallback | None = None) -> list[RunResult]:
     """Train one run of ``spec`` per seed, side by side; what :func:`acteach.run` does
     in each worker."""
-    torch.set_num_threads(1)
-    # Values below 1e-38 (a saturated tanh's gradient, squared by Adam) are flushed
-    # to zero, as TensorFlow's CPU kernels do; computing with them is up to a hundred
-    # times slower, and this flag is the same on any x86-64.
-    torch.set_flush_denormal(True)
+    set_training_threads()
     algorithm = train_batch if spec.algorithm == "batch" else train_online
     results = {}
     # The gradients are written out by hand, so autograd has nothing to record:

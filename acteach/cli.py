@@ -11,7 +11,8 @@ from collections.abc import Sequence
 from .cluster import ClusterError
 from .runner import BOOK_SEEDS, RAY_ADDRESS_VARIABLE, check_seeds
 from .store import StoreError
-from .specs import SPECS, VARIANTS, ExperimentSpec, get_spec, valid_tags
+from .experiments import SPECS, VARIANTS, get_spec, valid_tags
+from .specs import ExperimentSpec
 
 QUICK_NOTE = ("With ACTEACH_QUICK=1 in the environment, each experiment's quick version "
               "is trained instead (a few short epochs, as in the notebooks' quick "

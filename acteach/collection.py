@@ -24,6 +24,7 @@ from .envs import (ACTION_COUNT, OBSERVATION_SIZE, CartPoles, episode_streams,
                    sample_action, sample_actions)
 from .networks import ActorCritic
 from .returns import monte_carlo_targets
+from .rules import stops_bootstrapping, zeroes_chunk_end
 from .specs import ExperimentSpec
 
 COLUMNS = ("obs", "next_obs", "actions", "rewards", "bootstrap_mask", "returns")
@@ -62,16 +63,6 @@ class Transitions:
     """Monte-Carlo targets G_t, computed on each whole episode (batch agent only)."""
 
 
-def stops_bootstrapping(spec: ExperimentSpec, terminated, truncated):
-    """Whether an episode's last transition has V(s_{t+1}) = 0, by ``quirks.terminal``;
-    flags or arrays of flags."""
-    if spec.quirks.terminal == "done":
-        return terminated | truncated
-    if spec.quirks.terminal == "terminated":
-        return terminated
-    return terminated & False  # "never": False, for one flag or for each of an array
-
-
 @dataclass
 class Episode:
     """One finished (or running) episode: states s_0..s_T, actions, rewards and how
@@ -89,7 +80,7 @@ class Episode:
 
     def rows(self, spec: ExperimentSpec) -> dict[str, np.ndarray]:
         """The episode's transitions; the last one stops bootstrapping by
-        :func:`stops_bootstrapping`."""
+        :func:`~acteach.rules.stops_bootstrapping`."""
         bootstrap_mask = np.ones(len(self), dtype=np.float32)
         if stops_bootstrapping(spec, self.terminated, self.truncated):
             bootstrap_mask[-1] = 0.0
@@ -236,7 +227,7 @@ class Player:
                    "actions": np.where(real, self.actions[lane, step], 0),
                    "rewards": np.where(real, self.rewards[lane, step], 0),
                    "bootstrap_mask": real.astype(np.float32)}
-        if spec.target == "bootstrap" and spec.quirks.zero_bootstrap_at_chunk_end:
+        if zeroes_chunk_end(spec):
             stops = running
         else:
             stops = running & stops_bootstrapping(spec, self.terminated, self.truncated)

@@ -120,6 +120,18 @@ def pinned_environment() -> Iterator[None]:
                 os.environ[name] = value
 
 
+def set_training_threads() -> None:
+    """What training sets in torch, for the whole process, before it trains: one thread
+    (one worker per core does the rest), and numbers below 1e-38 flushed to zero, as
+    TensorFlow's CPU kernels do. Those numbers (a saturated tanh's gradient, squared by
+    Adam) are up to a hundred times slower to compute with, and the flag is the same on
+    any x86-64."""
+    import torch
+
+    torch.set_num_threads(1)
+    torch.set_flush_denormal(True)
+
+
 def math_path() -> dict[str, str]:
     """What this process's libraries report they compute with: ATen's instruction set,
     numpy's BLAS with its kernel set and threads, MKL's reproducibility branch (``"none"``

@@ -16,7 +16,8 @@ from matplotlib.patches import FancyArrowPatch, Rectangle
 
 from .a2c import Transition, make_agent, online_chunk
 from .envs import OBSERVATION_SIZE
-from .specs import SPECS, VARIANTS, ExperimentSpec
+from .experiments import SPECS, VARIANTS
+from .specs import ExperimentSpec
 
 CHUNK_SHADES = ("#dbe8f6", "#fbe3cf")
 BOOTSTRAP, CUT, ENDED = "0.45", "tab:red", "0.2"

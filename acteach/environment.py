@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 from . import cpu, store
 from .report import seed_ranges
 from .results import ExperimentResults
-from .specs import SPECS, VARIANTS, ExperimentSpec
+from .experiments import SPECS, VARIANTS
+from .specs import ExperimentSpec
 
 CHECK_SEEDS = range(5)
 """Seeds of the cheap subset that ``scripts/check_hashes.py`` trains on

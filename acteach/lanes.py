@@ -9,8 +9,6 @@ so a run computes the same bits whichever runs share its process.
 
 from __future__ import annotations
 
-import math
-import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -19,10 +17,16 @@ import torch
 from .collection import Episode, Player, Transitions, collect_batches
 from .envs import ACTION_COUNT, OBSERVATION_SIZE, network_seed
 from .networks import ActorCritic, Adam, actor_optimizer, critic_optimizer
-from .record import RunResult
+from .record import RunLog, RunResult
 from .specs import ExperimentSpec
 
 EpochCallback = Callable[[int], None]
+
+MIN_LANES = 2
+"""No run trains on a lane alone: a batch of one matrix takes another path through the
+BLAS library than a batch of several, and a run must compute the same bits alone or
+beside others. A single seed trains beside a spare lane that runs it again, and the last
+run still learning keeps a finished lane beside it."""
 
 
 def make_agent(spec: ExperimentSpec,
@@ -58,11 +62,10 @@ class Lanes:
     """One spec's runs, one per seed, trained together: the agent, the player and each
     run's log.
 
-    With a single seed, a spare lane runs the same seed beside it: a batch of one matrix
-    takes another path through the BLAS library, and a run must compute the same alone
-    or beside others. A run that has finished gives up its lane (one finished lane stays
-    beside a last runner, for the same reason), so the runs still learning no longer
-    carry it.
+    There are always at least :data:`MIN_LANES` lanes: a single seed is trained beside a
+    spare lane that runs it again. A run that has finished gives up its lane (a finished
+    lane stays beside a last runner, for the same reason), so the runs still learning no
+    longer carry it.
     """
 
     def __init__(self, spec: ExperimentSpec, seeds: Sequence[int], slots: int,
@@ -71,7 +74,7 @@ class Lanes:
         if not seeds:
             raise ValueError("seeds must name at least one seed")
         self.spec = spec
-        self.seeds = seeds if len(seeds) > 1 else seeds * 2
+        self.seeds = seeds if len(seeds) >= MIN_LANES else seeds * MIN_LANES
         """The seed of each lane's run."""
         self.net, self.actor_opt, self.critic_opt = make_agent(spec, self.seeds)
         self.player = Player(spec, len(self.seeds), slots)
@@ -170,9 +173,11 @@ class Lanes:
         """Log the lane's epoch (its losses are the mean over its updates) and start
         the next one."""
         actor_loss, critic_loss = (self._loss_sums[lane] / self._updates[lane]).tolist()
-        self.logs[lane].epoch(self._returns[lane], actor_loss, critic_loss,
-                              int(self._steps[lane]), self.net, lane)
-        self._running[lane] = self.logs[lane].running
+        log = self.logs[lane]
+        if not log.epoch(self._returns[lane], actor_loss, critic_loss,
+                         int(self._steps[lane])):
+            log.finish(self.net.by_lane(self.net.parameters)[lane].numpy())
+        self._running[lane] = log.running
         self._returns[lane] = []
         self._steps[lane] = self._updates[lane] = 0
         self._loss_sums[lane] = 0.0
@@ -181,8 +186,9 @@ class Lanes:
         """Give up the lanes of finished runs, keeping a finished one beside
         a last runner."""
         keep = np.flatnonzero(self._running).tolist()
-        if len(keep) == 1:
-            keep = sorted(keep + [int(np.flatnonzero(~self._running)[0])])
+        if 0 < len(keep) < MIN_LANES:
+            finished = np.flatnonzero(~self._running).tolist()
+            keep = sorted(keep + finished[:MIN_LANES - len(keep)])
         if not keep or len(keep) == len(self.seeds):
             return
         self.seeds = [self.seeds[lane] for lane in keep]
@@ -194,69 +200,3 @@ class Lanes:
         for name in ("_running", "_played", "_chunk_starts", "_steps",
                      "_loss_sums", "_updates"):
             setattr(self, name, getattr(self, name)[keep])
-
-
-class RunLog:
-    """One run's per-epoch metrics as the 2019 code logged them (2019 behaviour:
-    see the appendix *What the 2019 code did*), and divergence detection."""
-
-    def __init__(self, spec: ExperimentSpec, seed: int,
-                 on_epoch: EpochCallback | None = None) -> None:
-        self.spec, self.seed, self.on_epoch = spec, seed, on_epoch
-        self.average_return: list[float] = []
-        self.actor_loss: list[float] = []
-        self.critic_loss: list[float] = []
-        self.env_steps: list[int] = []
-        self.episode_returns: list[float] = []
-        self.diverged_at: int | None = None
-        self.parameter_hash: str | None = None
-        self.started = time.perf_counter()
-        self.wall_seconds = 0.0
-
-    @property
-    def running(self) -> bool:
-        return self.parameter_hash is None
-
-    @property
-    def epochs(self) -> int:
-        return len(self.average_return)
-
-    def epoch(self, returns: list[float], actor_loss: float, critic_loss: float,
-              steps: int, net: ActorCritic, lane: int) -> None:
-        """Record one epoch (its episodes' returns, its mean losses); a NaN or infinite
-        loss marks the run diverged and stops it."""
-        if not (math.isfinite(actor_loss) and math.isfinite(critic_loss)):
-            self.diverged_at = self.epochs
-            self._progress(self.spec.max_epoch - self.epochs)
-            self.stop(net, lane)
-            return
-        self.episode_returns.extend(returns)
-        self.average_return.append(sum(returns) / len(returns))
-        self.actor_loss.append(actor_loss)
-        self.critic_loss.append(critic_loss)
-        self.env_steps.append((self.env_steps[-1] if self.env_steps else 0) + steps)
-        self._progress(1)
-        if self.epochs == self.spec.max_epoch:
-            self.stop(net, lane)
-
-    def _progress(self, epochs: int) -> None:
-        if self.on_epoch is not None and epochs:
-            self.on_epoch(epochs)
-
-    def stop(self, net: ActorCritic, lane: int) -> None:
-        """The run is over: keep its final parameters' hash."""
-        if self.running:
-            self.parameter_hash = RunResult.hash_parameters(
-                net.by_lane(net.parameters)[lane].numpy())
-            self.wall_seconds = time.perf_counter() - self.started
-
-    def result(self) -> RunResult:
-        """The finished run's record."""
-        if self.running:
-            raise RuntimeError(f"{self.spec.tag} seed {self.seed} has not finished")
-        return RunResult(tag=self.spec.tag, spec_key=self.spec.key(), seed=self.seed,
-                         average_return=self.average_return, actor_loss=self.actor_loss,
-                         critic_loss=self.critic_loss, env_steps=self.env_steps,
-                         episode_returns=self.episode_returns,
-                         diverged_at=self.diverged_at, parameter_hash=self.parameter_hash,
-                         wall_seconds=self.wall_seconds)

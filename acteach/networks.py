@@ -31,6 +31,8 @@ import torch
 from torch import Tensor
 
 from .matmul import matmul
+from .rules import (ADAM_BETAS, ADAM_EPSILON, initialize_kernel, layout,
+                    tf1_adam_step)
 from .specs import ExperimentSpec
 
 
@@ -122,18 +124,10 @@ class MLP:
                    for fan_in, fan_out in zip(sizes[:-1], sizes[1:]))
 
     def initialize(self, lane: int, init: str, generator: torch.Generator) -> None:
-        """Glorot-uniform (TF1 ``dense`` default) or He-normal (truncated, TF1
-        ``he_normal``) kernels, zero biases."""
+        """Lane ``lane``'s kernels by TF1's rule
+        (:func:`~acteach.rules.initialize_kernel`), its biases 0."""
         for weight, bias in zip(self.weights, self.biases):
-            kernel = weight[lane]
-            fan_in = kernel.shape[0]
-            if init == "glorot_uniform":
-                torch.nn.init.xavier_uniform_(kernel, generator=generator)
-            else:
-                # TF's truncation correction
-                std = math.sqrt(2.0 / fan_in) / 0.87962566103423978
-                torch.nn.init.trunc_normal_(kernel, 0.0, std, -2 * std, 2 * std,
-                                            generator=generator)
+            initialize_kernel(weight[lane], init, generator)
             bias[lane].zero_()
 
     def forward(self, x: Tensor) -> tuple[Tensor, list[np.ndarray]]:
@@ -172,38 +166,14 @@ class MLP:
 
 
 class ActorCritic:
-    """The actor pi(a|s) (logits) and the critic V(s) of one agent, in one of
-    three layouts.
-
-    * ``split``: two separate MLPs on the observation.
-    * ``shared``: one MLP whose output is the action logits; the value is a linear
-      unit on those logits (2019, ``value_head="logits"``) or on the last hidden layer
-      (``value_head="hidden"``).
-    * ``shared_lower``: the first hidden layer is shared; actor and critic each have their
-      own upper layers.
-    """
+    """The actor pi(a|s) (logits) and the critic V(s) of one agent, every lane's, in the
+    layout of :func:`~acteach.rules.layout`."""
 
     def __init__(self, spec: ExperimentSpec, observation_size: int, action_count: int,
                  seeds: Sequence[int]) -> None:
         activation = Activation(spec.activation, spec.quirks.leaky_relu_slope)
-        hidden = list(spec.hidden)
-        # A trunk's output feeds further layers, so it is activated, except the shared
-        # network's 2019 trunk, whose output is the linear logits layer itself.
-        activate_trunk = True
-        if spec.network == "split":
-            trunk, actor, critic = (None, [observation_size, *hidden, action_count],
-                                    [observation_size, *hidden, 1])
-        elif spec.network == "shared_lower":
-            trunk = [observation_size, hidden[0]]
-            actor, critic = ([hidden[0], *hidden[1:], action_count],
-                             [hidden[0], *hidden[1:], 1])
-        elif spec.quirks.value_head == "logits":
-            trunk, actor, critic = ([observation_size, *hidden, action_count], None,
-                                    [action_count, 1])
-            activate_trunk = False
-        else:
-            trunk, actor, critic = ([observation_size, *hidden],
-                                    [hidden[-1], action_count], [hidden[-1], 1])
+        trunk, actor, critic, activate_trunk = layout(spec, observation_size,
+                                                      action_count)
         lanes = len(seeds)
         counts = [lanes * MLP.parameter_count(sizes) if sizes else 0
                   for sizes in (actor, trunk, critic)]
@@ -355,35 +325,22 @@ def _policy_loss(log_probs: Tensor, actions: Tensor, scaled_advantages: Tensor) 
 
 
 class Adam:
-    """TensorFlow 1's Adam on a slice of the parameters (every lane steps together).
+    """TensorFlow 1's Adam (:func:`~acteach.rules.tf1_adam_step`) on a slice of the
+    parameters, every lane stepping together."""
 
-    TF1 adds epsilon to sqrt(v) *before* bias correction ("epsilon hat"):
-    theta -= lr_t m / (sqrt(v) + eps) with lr_t = lr sqrt(1 - beta2^t) / (1 - beta1^t).
-    """
-
-    def __init__(self, parameters: Tensor, gradients: Tensor, lr: float,
-                 beta1: float = 0.9, beta2: float = 0.999, epsilon: float = 1e-8) -> None:
-        self.parameters, self.gradients = parameters, gradients
-        self.lr, self.beta1, self.beta2, self.epsilon = lr, beta1, beta2, epsilon
+    def __init__(self, parameters: Tensor, gradients: Tensor, lr: float) -> None:
+        self.parameters, self.gradients, self.lr = parameters, gradients, lr
         self.m = torch.zeros_like(parameters)
         self.v = torch.zeros_like(parameters)
-        self._denominator = torch.empty_like(parameters)
-        # A Python number as a tensor operand is converted to a tensor on every call,
-        # an operation of its own; these are converted once (to the same float32 values).
-        self._beta1, self._beta2, self._epsilon = (
-            torch.tensor(value, dtype=parameters.dtype)
-            for value in (beta1, beta2, epsilon))
+        self._scratch = torch.empty_like(parameters)
+        self._operands = tuple(torch.tensor(value, dtype=parameters.dtype)
+                               for value in (*ADAM_BETAS, ADAM_EPSILON))
         self.steps = 0
 
     def step(self) -> None:
         self.steps += 1
-        lr_t = (self.lr * math.sqrt(1.0 - self.beta2 ** self.steps)
-                / (1.0 - self.beta1 ** self.steps))
-        g = self.gradients
-        self.m.mul_(self._beta1).add_(g, alpha=1.0 - self.beta1)
-        self.v.mul_(self._beta2).addcmul_(g, g, value=1.0 - self.beta2)
-        denominator = torch.sqrt(self.v, out=self._denominator).add_(self._epsilon)
-        self.parameters.addcdiv_(self.m, denominator, value=-lr_t)
+        tf1_adam_step(self.parameters, self.gradients, self.m, self.v, self.steps,
+                      self.lr, operands=self._operands, scratch=self._scratch)
 
 
 def actor_optimizer(net: ActorCritic, spec: ExperimentSpec) -> Adam:

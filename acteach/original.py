@@ -22,7 +22,8 @@ from pathlib import Path
 
 from .record import RunResult
 from .results import ExperimentResults
-from .specs import ALIASES, SPECS, ExperimentSpec
+from .experiments import ALIASES, SPECS
+from .specs import ExperimentSpec
 
 DATA = Path(__file__).parent / "data" / "original_2019"
 RUNS_PER_EXPERIMENT = 5

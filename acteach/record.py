@@ -16,9 +16,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
+
+from .specs import ExperimentSpec
 
 SOLVED = 195.0
 """CartPole-v0's reward threshold."""
@@ -140,3 +144,72 @@ class RunResult:
             return None
         after = self.average_return[first - 1:]
         return sum(value >= SOLVED for value in after), len(after), min(after)
+
+
+class RunLog:
+    """One run's log as it trains, epoch by epoch, as the 2019 code logged it (2019
+    behaviour: see the appendix *What the 2019 code did*), until ``max_epoch`` epochs or a
+    NaN or infinite loss (the run has diverged: that epoch is not logged). Both agents
+    keep their runs in one; ``on_epoch`` hears of every epoch done, or of the epochs a
+    diverged run will not train."""
+
+    def __init__(self, spec: ExperimentSpec, seed: int,
+                 on_epoch: Callable[[int], None] | None = None) -> None:
+        self.spec, self.seed, self.on_epoch = spec, seed, on_epoch
+        self.average_return: list[float] = []
+        self.actor_loss: list[float] = []
+        self.critic_loss: list[float] = []
+        self.env_steps: list[int] = []
+        self.episode_returns: list[float] = []
+        self.diverged_at: int | None = None
+        self.parameter_hash: str | None = None
+        self.started = time.perf_counter()
+        self.wall_seconds = 0.0
+
+    @property
+    def running(self) -> bool:
+        """Whether the run is not over yet (:meth:`finish` has not been called)."""
+        return self.parameter_hash is None
+
+    @property
+    def epochs(self) -> int:
+        return len(self.average_return)
+
+    def epoch(self, returns: list[float], actor_loss: float, critic_loss: float,
+              steps: int) -> bool:
+        """Log an epoch: its episodes' returns, its updates' mean losses and its
+        environment steps. Returns whether the run goes on; when it does not, the agent's
+        final parameters are for :meth:`finish`."""
+        if not (math.isfinite(actor_loss) and math.isfinite(critic_loss)):
+            self.diverged_at = self.epochs
+            self._progress(self.spec.max_epoch - self.epochs)
+            return False
+        self.episode_returns.extend(returns)
+        self.average_return.append(sum(returns) / len(returns))
+        self.actor_loss.append(actor_loss)
+        self.critic_loss.append(critic_loss)
+        self.env_steps.append((self.env_steps[-1] if self.env_steps else 0) + steps)
+        self._progress(1)
+        return self.epochs < self.spec.max_epoch
+
+    def _progress(self, epochs: int) -> None:
+        if self.on_epoch is not None and epochs:
+            self.on_epoch(epochs)
+
+    def finish(self, parameters: np.ndarray) -> None:
+        """The run is over: keep the hash of its final parameters (one vector, laid out
+        [actor head | trunk | critic head], each kernel in TF's (fan_in, fan_out) shape)
+        and its time."""
+        self.parameter_hash = RunResult.hash_parameters(parameters)
+        self.wall_seconds = time.perf_counter() - self.started
+
+    def result(self) -> RunResult:
+        """The finished run's record."""
+        if self.running:
+            raise RuntimeError(f"{self.spec.tag} seed {self.seed} has not finished")
+        return RunResult(tag=self.spec.tag, spec_key=self.spec.key(), seed=self.seed,
+                         average_return=self.average_return, actor_loss=self.actor_loss,
+                         critic_loss=self.critic_loss, env_steps=self.env_steps,
+                         episode_returns=self.episode_returns,
+                         diverged_at=self.diverged_at, parameter_hash=self.parameter_hash,
+                         wall_seconds=self.wall_seconds)

@@ -18,7 +18,8 @@ from .reproduction import (QUANTITIES, RATE_MARGIN, RETURN_MARGIN, Comparison, c
 from .results import ExperimentResults
 from .cache import load_cached
 from .runner import BOOK_SEEDS
-from .specs import SPECS, ExperimentSpec
+from .experiments import SPECS
+from .specs import ExperimentSpec
 
 WIDTH = 96
 """The width of the report's prose lines (its tables are as wide as their cells)."""

@@ -48,6 +48,7 @@ def plan(todo: Sequence[tuple[ExperimentSpec, int]], workers: int) -> list[Task]
     """The tasks that train the runs of ``todo`` on ``workers`` workers, in the order they
     should start."""
     from .algorithms import lane_groups
+    from .lanes import MIN_LANES
 
     seeds: dict[tuple[str, str], Task] = {}
     for spec, seed in todo:  # a quick version shares its experiment's tag, not its key
@@ -57,8 +58,8 @@ def plan(todo: Sequence[tuple[ExperimentSpec, int]], workers: int) -> list[Task]
     tasks.sort(key=task_seconds, reverse=True)
     while True:
         spec, longest = tasks[0]
-        # halves of fewer than two seeds would each train beside a spare lane
-        if len(longest) < 4:
+        # smaller halves would each train beside spare lanes
+        if len(longest) < 2 * MIN_LANES:
             return tasks
         middle = len(longest) // 2
         split = sorted([(spec, longest[:middle]), (spec, longest[middle:]), *tasks[1:]],
@@ -79,10 +80,12 @@ def makespan(tasks: Sequence[Task], workers: int) -> float:
 
 def task_seconds(task: Task) -> float:
     """Rough seconds for one worker to train the task's seeds side by side."""
+    from .lanes import MIN_LANES
+
     spec, seeds = task
     shared, per_lane = costs(spec)
-    # a single seed trains beside a spare lane
-    return shared + per_lane * max(2, len(seeds))
+    # fewer seeds train beside spare lanes
+    return shared + per_lane * max(MIN_LANES, len(seeds))
 
 
 def costs(spec: ExperimentSpec) -> tuple[float, float]:

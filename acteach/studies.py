@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 from .results import ExperimentResults
 from .runner import BOOK_SEEDS
-from .specs import CORRECTED, SPECS, ExperimentSpec, Quirks, get_spec
+from .experiments import SPECS, get_spec
+from .specs import CORRECTED, ExperimentSpec, Quirks
 from .sweeps import Changes, Sweep, point
 
 QUIRK_FIELDS = tuple(field.name for field in dataclasses.fields(Quirks))

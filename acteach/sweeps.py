@@ -10,10 +10,11 @@ a ``ValueError`` naming it before anything trains. Fields are the spec's own (``
 experiments themselves, and a point without changes is the base experiment itself,
 under its own tag and cache.
 
-    >>> from acteach.specs import get_spec >>> sweep = grid(get_spec("OSPL-A"),
-    {"actor_lr": [1e-4, 3e-4], "quirks.init": ["he_normal"]}) >>> [point.tag
-    for point in sweep.points] ['OSPL-A[actor_lr=1e-4,init=he_normal]',
-    'OSPL-A[actor_lr=3e-4,init=he_normal]']
+    >>> from acteach.experiments import get_spec
+    >>> sweep = grid(get_spec("OSPL-A"),
+    ...              {"actor_lr": [1e-4, 3e-4], "quirks.init": ["he_normal"]})
+    >>> [point.spec.tag for point in sweep.points]
+    ['OSPL-A[actor_lr=1e-4,init=he_normal]', 'OSPL-A[actor_lr=3e-4,init=he_normal]']
 """
 
 from __future__ import annotations

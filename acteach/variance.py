@@ -29,7 +29,8 @@ from .envs import ACTION_COUNT, OBSERVATION_SIZE
 from .lanes import make_agent
 from .networks import MLP, ActorCritic
 from .returns import reward_to_go
-from .specs import ExperimentSpec, get_spec
+from .experiments import get_spec
+from .specs import ExperimentSpec
 
 ESTIMATORS = ("reward_to_go", "average_return_baseline", "critic_baseline",
               "one_step_advantage")

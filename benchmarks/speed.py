@@ -52,7 +52,7 @@ REPRODUCTION_SCRIPT = """
 import json, os, sys, tempfile, time
 os.environ["ACTEACH_CACHE"] = tempfile.mkdtemp(prefix="acteach-speed-")
 from acteach.runner import run_many
-from acteach.specs import SPECS
+from acteach.experiments import SPECS
 specs = [spec.quick() if sys.argv[2] == "quick" else spec for spec in SPECS.values()]
 work = {spec.tag: 0.0 for spec in specs}
 def count(spec, seeds, seconds):
@@ -179,7 +179,7 @@ def where_the_time_goes(quick: bool) -> None:
     from acteach.collection import stack_block
     from acteach.lanes import make_agent
     from acteach.runner import BOOK_SEEDS
-    from acteach.specs import get_spec
+    from acteach.experiments import get_spec
 
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)
@@ -282,7 +282,7 @@ def main() -> None:
     args = parser.parse_args()
 
     from acteach import cpu
-    from acteach.specs import get_spec
+    from acteach.experiments import get_spec
 
     cores = os.cpu_count() or 1
     path = ", ".join(f"{name} {value}" for name, value in cpu.math_path().items())

@@ -2,7 +2,7 @@
 
 from acteach.record import RunResult
 from acteach.results import ExperimentResults
-from acteach.specs import SPECS
+from acteach.experiments import SPECS
 
 SOLVED = [100.0, 150.0, 200.0, 200.0, 200.0, 200.0, 200.0]
 COLLAPSED = [20.0, 9.4, 9.4, 9.4, 9.4, 9.4, 9.4]

@@ -30,7 +30,8 @@ from acteach.algorithms import train as train_engine, update as engine_update
 from acteach.collection import parallel_episodes, stack_block
 from acteach.lanes import Lanes, make_agent as make_engine
 from acteach.networks import Adam
-from acteach.specs import CORRECTED, INITS, SPECS, TERMINALS, UPDATE_ORDERS, VALUE_HEADS, VARIANTS, Quirks
+from acteach.experiments import SPECS, VARIANTS
+from acteach.specs import CORRECTED, INITS, TERMINALS, UPDATE_ORDERS, VALUE_HEADS, Quirks
 
 ALL_SPECS = {**SPECS, **VARIANTS}
 SEED = 3

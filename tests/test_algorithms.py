@@ -12,7 +12,8 @@ from acteach.collection import Episode, Player, collect_batches, parallel_episod
 from acteach.envs import OBSERVATION_SIZE
 from acteach.lanes import keep_lanes, make_agent
 from acteach.returns import reward_to_go_elementwise
-from acteach.specs import CORRECTED, SPECS, get_spec
+from acteach.experiments import SPECS, get_spec
+from acteach.specs import CORRECTED
 
 
 def small(tag, **changes):

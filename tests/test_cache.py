@@ -4,7 +4,7 @@ import pytest
 
 from acteach.cache import cache_path, cache_run, code_version, computed_code, load_cached, training_modules
 from acteach.runner import run
-from acteach.specs import get_spec
+from acteach.experiments import get_spec
 from tests.fakes import fake_result
 
 QUICK = get_spec("OSPL-A").replace(max_epoch=2, stage_size=5)
@@ -55,7 +55,7 @@ def test_the_code_version_reads_what_the_code_computes_not_what_it_says():
 
 
 def test_the_training_modules_are_the_engine_and_what_it_imports():
-    assert training_modules() == {"algorithms", "collection", "cpu", "envs", "lanes", "matmul", "networks",
+    assert training_modules() == {"algorithms", "collection", "cpu", "envs", "lanes", "matmul", "networks", "rules",
                                          "record", "returns", "specs"}
 
 

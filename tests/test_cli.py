@@ -5,7 +5,7 @@ import pytest
 
 from acteach.cache import cache_run, load_cached
 from acteach.cli import main
-from acteach.specs import SPECS, get_spec
+from acteach.experiments import SPECS, get_spec
 from tests.fakes import fake_result
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from acteach.algorithms import train
 from acteach.cpu import CPUINFO, PINNED_ENVIRONMENT
-from acteach.specs import get_spec
+from acteach.experiments import get_spec
 
 SHORT = {
     "batch": get_spec("BBSPL-A").replace(max_epoch=3, batch_size=400, critic_steps=10),

@@ -7,7 +7,7 @@ import pytest  # noqa: E402
 
 from acteach.diagrams import (bootstrap_masks, chunk_boundaries, chunk_spans, layer_owners,  # noqa: E402
                               network_layouts)
-from acteach.specs import SPECS, VARIANTS  # noqa: E402
+from acteach.experiments import SPECS, VARIANTS  # noqa: E402
 
 
 def texts(figure):

@@ -11,7 +11,7 @@ import pytest
 from acteach import environment, run
 from acteach.report import seed_ranges
 from acteach.results import ExperimentResults
-from acteach.specs import get_spec
+from acteach.experiments import get_spec
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -202,7 +202,7 @@ def test_every_notebook_runs_start_to_end_after_installing_itself(runtime):
 
 TRAINING_CHECK = """
 from acteach import environment, run
-from acteach.specs import get_spec
+from acteach.experiments import get_spec
 results = [run(get_spec(tag, quick=True), [0, 1], progress=False) for tag in ("BMCSP-A", "OSPL-A")]
 print(environment.compare(results).text())
 """

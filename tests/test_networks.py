@@ -6,7 +6,8 @@ import torch
 
 from acteach.envs import ACTION_COUNT, OBSERVATION_SIZE
 from acteach.networks import MLP, ActorCritic, Adam
-from acteach.specs import get_spec
+from acteach.rules import TRUNCATED_NORMAL_STD, layout, tf1_adam_step
+from acteach.experiments import get_spec
 
 LAYOUTS = {
     "split": get_spec("OSPL-A"),
@@ -220,7 +221,7 @@ def test_he_normal_initialisation_is_the_head_variant():
     weight = net.actor_head.weights[2][0]  # 32 x 256
     std = math.sqrt(2.0 / 32)
     assert weight.std().item() == pytest.approx(std, rel=0.1)
-    assert weight.abs().max() <= 2 * std / 0.87962566103423978 + 1e-6
+    assert weight.abs().max() <= 2 * std / TRUNCATED_NORMAL_STD + 1e-6
 
 
 def test_initialisation_depends_only_on_the_seed():
@@ -244,20 +245,28 @@ def test_leaky_relu_slope_is_tensorflows():
 
 
 def test_adam_is_tensorflow_1s_epsilon_hat_form():
-    parameters = torch.tensor([1.0, -2.0, 3.0])
-    gradients = torch.zeros(3)
-    adam = Adam(parameters, gradients, lr=0.1, epsilon=1e-3)
+    parameters, m_state, v_state = torch.tensor([1.0, -2.0, 3.0]), torch.zeros(3), torch.zeros(3)
     m = v = torch.zeros(3, dtype=torch.float64)
     expected = parameters.double().clone()
     for step, grad in enumerate(([0.5, -1.0, 0.0], [0.25, 2.0, 1e-4]), start=1):
-        gradients.copy_(torch.tensor(grad))
-        adam.step()
+        tf1_adam_step(parameters, torch.tensor(grad), m_state, v_state, step, lr=0.1, epsilon=1e-3)
         g = torch.tensor(grad, dtype=torch.float64)
         m = 0.9 * m + 0.1 * g
         v = 0.999 * v + 0.001 * g * g
         lr_t = 0.1 * math.sqrt(1 - 0.999 ** step) / (1 - 0.9 ** step)
         expected = expected - lr_t * m / (v.sqrt() + 1e-3)
         torch.testing.assert_close(parameters.double(), expected, rtol=1e-6, atol=1e-7)
+
+
+def test_the_engines_adam_steps_by_the_rule_with_its_operands_made_once():
+    parameters, gradients = torch.tensor([1.0, -2.0, 3.0]), torch.zeros(3)
+    adam = Adam(parameters, gradients, lr=0.1)
+    by_rule, m, v = parameters.clone(), torch.zeros(3), torch.zeros(3)
+    for step, grad in enumerate(([0.5, -1.0, 0.0], [0.25, 2.0, 1e-4]), start=1):
+        gradients.copy_(torch.tensor(grad))
+        adam.step()
+        tf1_adam_step(by_rule, gradients, m, v, step, lr=0.1)
+        assert torch.equal(parameters, by_rule)  # a 0-d float32 operand is the Python number's value
     assert adam.steps == 2
 
 
@@ -285,18 +294,10 @@ def test_selecting_lanes_keeps_each_lanes_vector(tag):
 
 def reference_forward(spec, flat, lanes, obs):
     """Logits and values of every lane in float64 numpy, read from the flat parameter vector by its documented layout
-    alone: [actor head | trunk | critic head], each part's layers in order, each layer a (lanes, fan_in, fan_out)
-    kernel block then a (lanes, 1, fan_out) bias block."""
-    hidden = list(spec.hidden)
-    if spec.network == "split":
-        trunk, actor, critic = [], [OBSERVATION_SIZE, *hidden, ACTION_COUNT], [OBSERVATION_SIZE, *hidden, 1]
-    elif spec.network == "shared_lower":
-        trunk = [OBSERVATION_SIZE, hidden[0]]
-        actor, critic = [hidden[0], *hidden[1:], ACTION_COUNT], [hidden[0], *hidden[1:], 1]
-    elif spec.quirks.value_head == "logits":
-        trunk, actor, critic = [OBSERVATION_SIZE, *hidden, ACTION_COUNT], [], [ACTION_COUNT, 1]
-    else:
-        trunk, actor, critic = [OBSERVATION_SIZE, *hidden], [hidden[-1], ACTION_COUNT], [hidden[-1], 1]
+    alone (the layers of rules.layout, which tests/test_rules.py pins): [actor head | trunk | critic head], each part's
+    layers in order, each layer a (lanes, fan_in, fan_out) kernel block then a (lanes, 1, fan_out) bias block."""
+    trunk, actor, critic, activate_trunk = layout(spec)
+    trunk, actor = trunk or (), actor or ()
     values = flat.astype(np.float64)
     offset = 0
 
@@ -325,14 +326,13 @@ def reference_forward(spec, flat, lanes, obs):
         return x
 
     x = obs.astype(np.float64)
-    activate_trunk = not (spec.network == "shared" and spec.quirks.value_head == "logits")
     features = forward(trunk_layers, x, activate_trunk) if trunk_layers else x
     logits = forward(actor_layers, features, False) if actor_layers else features
     return logits, forward(critic_layers, features, False)[..., 0]
 
 
-FORWARD_CASES = {f"{layout}, {activation}": LAYOUTS[layout].replace(activation=activation)
-                 for layout in ("split", "shared (2019: value head on logits)", "shared (value head on hidden layer)",
+FORWARD_CASES = {f"{name}, {activation}": LAYOUTS[name].replace(activation=activation)
+                 for name in ("split", "shared (2019: value head on logits)", "shared (value head on hidden layer)",
                                 "shared_lower")
                  for activation in ("relu", "tanh", "leaky_relu")}
 FORWARD_CASES["shared, leaky relu with PyTorch's slope"] = get_spec("BSHA-A").replace(quirks={"leaky_relu_slope": 0.01})

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from acteach.original import DATA, OriginalDataError, load_2019, load_2019_all
-from acteach.specs import SPECS
+from acteach.experiments import SPECS
 
 
 @pytest.fixture

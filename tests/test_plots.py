@@ -11,7 +11,7 @@ from acteach.original import load_2019_all  # noqa: E402
 from acteach.plots import (mean_band, metric_matrix, plot_against_2019, plot_comparison,  # noqa: E402
                            plot_experiment, plot_five_seeds, plot_forest, run_band)
 from acteach.results import ExperimentResults  # noqa: E402
-from acteach.specs import get_spec  # noqa: E402
+from acteach.experiments import get_spec  # noqa: E402
 from tests.fakes import run_with  # noqa: E402
 
 

@@ -17,7 +17,7 @@ from acteach.cache import cache_path, cache_run, load_cached
 from acteach.cli import main
 from acteach.cluster import ClusterError
 from acteach.runner import RAY_ADDRESS_VARIABLE, run_many
-from acteach.specs import get_spec
+from acteach.experiments import get_spec
 from acteach.sweeps import one_at_a_time
 from tests.fakes import fake_result
 

@@ -4,7 +4,7 @@ from acteach import runner
 from acteach.cache import cache_run
 from acteach.original import load_2019_all
 from acteach.report import MissingRunsError, cached_report, cached_results, group_successes, report_text, seed_ranges
-from acteach.specs import SPECS, VARIANTS
+from acteach.experiments import SPECS, VARIANTS
 from tests.fakes import COLLAPSED, SOLVED, experiment, pair, run_with
 
 

@@ -4,7 +4,7 @@ import pytest
 
 from acteach.record import RunResult
 from acteach.results import ExperimentResults, after_solving_text, returns_at_steps_text
-from acteach.specs import SPECS
+from acteach.experiments import SPECS
 from tests.fakes import run_with
 
 

@@ -14,7 +14,7 @@ from acteach.algorithms import lane_groups
 from acteach.cache import load_cached
 from acteach.runner import BOOK_SEEDS, run, run_many
 from acteach.schedule import makespan, plan, task_seconds
-from acteach.specs import SPECS, get_spec
+from acteach.experiments import SPECS, get_spec
 
 QUICK = get_spec("OSPL-A").replace(max_epoch=2, stage_size=5)
 

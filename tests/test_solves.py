@@ -1,5 +1,5 @@
 from acteach import store
-from acteach.specs import get_spec
+from acteach.experiments import get_spec
 
 
 def test_bmcsp_a_at_its_full_spec_solves_cartpole_with_seed_0():

@@ -2,7 +2,8 @@ import dataclasses
 
 import pytest
 
-from acteach.specs import ALIASES, SPECS, TWO_INPUT_2019, VARIANTS, ExperimentSpec, Quirks, get_spec, valid_tags
+from acteach.experiments import ALIASES, SPECS, VARIANTS, get_spec, valid_tags
+from acteach.specs import TWO_INPUT_2019, ExperimentSpec, Quirks
 
 # The 2019 config.txt values (behaviour specification, section 11).
 TABLE = {

@@ -11,7 +11,7 @@ import pytest
 from acteach import environment, run, store
 from acteach.cache import code_version, load_cached, training_code
 from acteach.record import RunResult
-from acteach.specs import get_spec
+from acteach.experiments import get_spec
 
 SPEC = get_spec("OSPL-A", quick=True)
 

@@ -16,7 +16,7 @@ import pytest
 
 from acteach import environment, runner, store
 from acteach.cache import code_version
-from acteach.specs import SPECS
+from acteach.experiments import SPECS
 
 INDEX = store.index()
 

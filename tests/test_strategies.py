@@ -5,7 +5,7 @@ import torch
 from acteach.collection import Player
 from acteach.lanes import make_agent
 from acteach.returns import bootstrap_targets
-from acteach.specs import get_spec
+from acteach.experiments import get_spec
 from acteach.strategies import (advantage_from_stored_values, advantage_from_targets, advantage_from_trajectory_states,
                                 advantage_from_trajectory_targets, advantage_from_trajectory_values,
                                 advantage_from_transitions)

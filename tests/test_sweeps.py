@@ -10,7 +10,8 @@ from acteach import runner
 from acteach.algorithms import train
 from acteach.cache import cache_path, cache_run, load_cached
 from acteach.cli import main
-from acteach.specs import CORRECTED, SPECS, get_spec
+from acteach.experiments import SPECS, get_spec
+from acteach.specs import CORRECTED
 from acteach.studies import (DETAILS_CI, QUIRK_FIELDS, SENSITIVITY, SENSITIVITY_CI, affects, details, sensitivity,
                              study, switched)
 from acteach.sweeps import Sweep, format_value, grid, one_at_a_time, parse_axis, point

@@ -4,7 +4,7 @@ import torch
 
 from acteach.collection import Player, collect_batches
 from acteach.lanes import make_agent
-from acteach.specs import get_spec
+from acteach.experiments import get_spec
 from acteach.variance import ESTIMATORS, gradient_variance, per_episode_gradients
 
 
