@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from .collection import Transitions, parallel_episodes
+from .collection import Block, parallel_episodes
 from .cpu import set_training_threads
 from .lanes import MIN_LANES, EpochCallback, Lanes
 from .networks import ActorCritic, Adam
@@ -27,14 +27,14 @@ from .returns import advantage, bootstrap_targets
 from .rules import standardized_advantages
 from .specs import ExperimentSpec
 
-CACHE_BYTES = 4 * 2**20
+L2_CACHE_BYTES = 4 * 2**20
 """A core's L2 cache on the machines the speed figures come from. Batch critic fitting
 streams one ``(lanes, batch_size, width)`` activation block per layer; once those outgrow
 the cache, each lane costs up to twice as much, so :func:`lane_groups` trains the seeds
 of a large batch in groups that fit."""
 
 
-def update(net: ActorCritic, actor_opt: Adam, critic_opt: Adam, data: Transitions,
+def update(net: ActorCritic, actor_opt: Adam, critic_opt: Adam, data: Block,
            spec: ExperimentSpec) -> tuple[list[float], list[float]]:
     """One actor step and ``critic_steps`` critic steps on one block; returns both losses
     (per lane) before it.
@@ -57,7 +57,7 @@ def update(net: ActorCritic, actor_opt: Adam, critic_opt: Adam, data: Transition
     return actor_loss.tolist(), critic_loss.tolist()
 
 
-def critic_targets_and_values(net: ActorCritic, data: Transitions,
+def critic_targets_and_values(net: ActorCritic, data: Block,
                               spec: ExperimentSpec) -> tuple[Tensor, Tensor]:
     """The critic targets y_t and the current V(s_t).
 
@@ -73,7 +73,7 @@ def critic_targets_and_values(net: ActorCritic, data: Transitions,
             values[:, :rows])
 
 
-def step_actor(net: ActorCritic, actor_opt: Adam, data: Transitions, advantages: Tensor,
+def step_actor(net: ActorCritic, actor_opt: Adam, data: Block, advantages: Tensor,
                spec: ExperimentSpec) -> Tensor:
     """One Adam step on L_actor = -mean log pi(a_t|s_t) A_t; returns the loss before
     the step."""
@@ -84,7 +84,7 @@ def step_actor(net: ActorCritic, actor_opt: Adam, data: Transitions, advantages:
     return loss
 
 
-def fit_critic(net: ActorCritic, critic_opt: Adam, data: Transitions, targets: Tensor,
+def fit_critic(net: ActorCritic, critic_opt: Adam, data: Block, targets: Tensor,
                spec: ExperimentSpec) -> None:
     """``critic_steps`` Adam steps on the critic loss; targets stay fixed unless
     ``quirks.refresh_targets``."""
@@ -138,15 +138,15 @@ def train_online(spec: ExperimentSpec, seeds: Sequence[int],
 
 def lane_groups(spec: ExperimentSpec, seeds: Sequence[int]) -> list[list[int]]:
     """The seeds in groups that train one after the other, as even as possible: all
-    together, unless a batch spec's critic activations would outgrow :data:`CACHE_BYTES`.
-    A run's bits do not depend on its group."""
+    together, unless a batch spec's critic activations would outgrow
+    :data:`L2_CACHE_BYTES`. A run's bits do not depend on its group."""
     seeds = list(seeds)
     if spec.algorithm == "online":
         return [seeds]
     # bytes of one lane's widest float32 activation block
     widest = spec.batch_size * max(spec.hidden) * 4
     # a smaller group would train beside spare lanes
-    fitting = max(MIN_LANES, CACHE_BYTES // widest)
+    fitting = max(MIN_LANES, L2_CACHE_BYTES // widest)
     count = max(1, len(seeds) // fitting)
     return [seeds[group * len(seeds) // count:(group + 1) * len(seeds) // count]
             for group in range(count)]

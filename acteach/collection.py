@@ -3,8 +3,8 @@ of transitions learnt from.
 
 The batch agent (essay Algorithm 1) plays whole episodes until a lane holds ``batch_size``
 transitions; the online agent (Algorithm 2) learns from each lane's *chunk*,
-its transitions since its last update. Both hand the learner the same thing, a block
-of :class:`Transitions`.
+its transitions since its last update. Both hand the learner the same thing, a
+:class:`Block` of transitions.
 
 Several runs (seeds) of one spec play together, one lane each (see
 :mod:`acteach.networks`); every array below has a leading lane axis, and a lane only ever
@@ -45,7 +45,7 @@ def parallel_episodes(batch_size: int) -> int:
 
 
 @dataclass
-class Transitions:
+class Block:
     """A block of transitions (s_t, a_t, r_t, s_{t+1}): ``(lanes, rows)`` arrays,
     rows padded to a common length."""
 
@@ -88,7 +88,7 @@ class Episode:
                 "rewards": self.rewards, "bootstrap_mask": bootstrap_mask}
 
 
-def stack_block(lanes: Sequence[dict[str, np.ndarray]], width: int) -> Transitions:
+def stack_block(lanes: Sequence[dict[str, np.ndarray]], width: int) -> Block:
     """Pad each lane's rows to ``width`` and stack them into one block, with row
     weights 1/n."""
     columns = {}
@@ -104,7 +104,7 @@ def stack_block(lanes: Sequence[dict[str, np.ndarray]], width: int) -> Transitio
     for lane, rows in enumerate(lanes):
         count = len(rows["rewards"])
         row_weights[lane, :count] = 1.0 / max(count, 1)
-    return Transitions(row_weights=torch.from_numpy(row_weights), **columns)
+    return Block(row_weights=torch.from_numpy(row_weights), **columns)
 
 
 class Player:
@@ -206,7 +206,7 @@ class Player:
                        bool(self.terminated[slot]), bool(self.truncated[slot]))
 
     def chunks(self, chunk_starts: np.ndarray, running: np.ndarray,
-               spec: ExperimentSpec) -> Transitions:
+               spec: ExperimentSpec) -> Block:
         """Every lane's transitions from step ``chunk_starts[lane]`` of its episode on,
         ``batch_size`` rows per lane at most (one slot per lane; none for the lanes not
         ``running``).
@@ -234,7 +234,7 @@ class Player:
         columns["bootstrap_mask"][stops, counts[stops] - 1] = 0.0
         row_weights = (np.where(real, 1.0 / np.maximum(counts, 1)[:, None], 0.0)
                        .astype(np.float32))
-        return Transitions(row_weights=torch.from_numpy(row_weights),
+        return Block(row_weights=torch.from_numpy(row_weights),
                            **{name: torch.from_numpy(column)
                               for name, column in columns.items()})
 
@@ -318,7 +318,7 @@ class BatchCollection:
 
 def collect_batches(net: ActorCritic, player: Player, spec: ExperimentSpec,
                     seeds: Sequence[int],
-                    firsts: Sequence[int]) -> tuple[Transitions, list[list[Episode]]]:
+                    firsts: Sequence[int]) -> tuple[Block, list[list[Episode]]]:
     """Whole episodes per lane (lane i plays run ``seeds[i]`` from its episode
     ``firsts[i]`` on) until they hold ``batch_size`` transitions.
 

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import torch
 
-from .collection import Episode, Player, Transitions, collect_batches
+from .collection import Episode, Player, Block, collect_batches
 from .envs import ACTION_COUNT, OBSERVATION_SIZE, network_seed
 from .networks import ActorCritic, Adam, actor_optimizer, critic_optimizer
 from .record import RunLog, RunResult
@@ -108,7 +108,7 @@ class Lanes:
         """The finished runs, one per seed, in the order of the seeds."""
         return [log.result() for log in self._results]
 
-    def collect_batch(self) -> tuple[Transitions, list[list[Episode]]]:
+    def collect_batch(self) -> tuple[Block, list[list[Episode]]]:
         """Batch agent: each lane's next batch of whole episodes, played with its
         current policy."""
         return collect_batches(self.net, self.player, self.spec, self.seeds,
@@ -127,7 +127,7 @@ class Lanes:
             self._close_epoch(lane)
         self._drop_finished()
 
-    def play_chunk(self) -> Transitions:
+    def play_chunk(self) -> Block:
         """Online agent: every running lane steps until its chunk holds ``batch_size``
         transitions or its episode ends; a lane whose episode ended at the last update
         first starts the next one."""

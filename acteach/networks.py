@@ -36,7 +36,7 @@ from .rules import (ADAM_BETAS, ADAM_EPSILON, initialize_kernel, layout,
 from .specs import ExperimentSpec
 
 
-class Activation:
+class ActivationFunction:
     """A hidden-layer nonlinearity and its derivative, the latter expressed through
     the layer's output.
 
@@ -76,7 +76,7 @@ class MLP:
     (a trunk whose output feeds further layers).
     """
 
-    def __init__(self, sizes: Sequence[int], activation: Activation,
+    def __init__(self, sizes: Sequence[int], activation: ActivationFunction,
                  activate_output: bool, parameters: Tensor, gradients: Tensor,
                  lanes: int) -> None:
         self.sizes = tuple(sizes)
@@ -171,7 +171,7 @@ class ActorCritic:
 
     def __init__(self, spec: ExperimentSpec, observation_size: int, action_count: int,
                  seeds: Sequence[int]) -> None:
-        activation = Activation(spec.activation, spec.quirks.leaky_relu_slope)
+        activation = ActivationFunction(spec.activation, spec.quirks.leaky_relu_slope)
         trunk, actor, critic, activate_trunk = layout(spec, observation_size,
                                                       action_count)
         lanes = len(seeds)

@@ -3,8 +3,7 @@ each in two forms.
 
 ``*_elementwise`` functions are plain loops over Python floats, written the way
 the equations read. The functions without the suffix compute the same quantity on whole
-tensors ("graph-computed"); the training code uses those. Tests check that both
-forms agree.
+tensors; both agents train with those. Tests check that both forms agree.
 
 Notation (Sutton & Barto): rewards r_t of one episode t = 0..T-1, discount gamma,
 critic V.
@@ -57,7 +56,7 @@ def monte_carlo_targets_elementwise(rewards: Sequence[float], gamma: float,
 
 
 def monte_carlo_targets(rewards: Tensor, gamma: float, discounted: bool) -> Tensor:
-    """Graph-computed :func:`monte_carlo_targets_elementwise`."""
+    """On tensors: :func:`monte_carlo_targets_elementwise`."""
     return reward_to_go(rewards, gamma if discounted else 1.0)
 
 
@@ -73,7 +72,7 @@ def bootstrap_targets_elementwise(rewards: Sequence[float], next_values: Sequenc
 
 def bootstrap_targets(rewards: Tensor, next_values: Tensor, bootstrap_mask: Tensor,
                       gamma: float) -> Tensor:
-    """Graph-computed :func:`bootstrap_targets_elementwise`; the mask is 1.0 where
+    """On tensors: :func:`bootstrap_targets_elementwise`; the mask is 1.0 where
     V(s_{t+1}) counts."""
     return rewards + gamma * bootstrap_mask * next_values
 
@@ -86,7 +85,7 @@ def advantage_elementwise(targets: Sequence[float],
 
 
 def advantage(targets: Tensor, values: Tensor) -> Tensor:
-    """Graph-computed :func:`advantage_elementwise`."""
+    """On tensors: :func:`advantage_elementwise`."""
     return targets - values
 
 

@@ -4,8 +4,8 @@ Usage::
 
     .venv/bin/python scripts/check_hashes.py [--summary FILE]
 
-The subset is :func:`acteach.environment.check_specs` (the quick version of every experiment and variant) with
-the seeds :data:`acteach.environment.CHECK_SEEDS`, trained from scratch (no cache, no replay). The script prints
+The subset is :func:`acteach.provenance.check_specs` (the quick version of every experiment and variant) with
+the seeds :data:`acteach.provenance.CHECK_SEEDS`, trained from scratch (no cache, no replay). The script prints
 this machine's CPU (vendor, model, whether it has AVX-512), the CPU math path its libraries report, and which runs
 give the book's bits and which do not. ``--summary`` appends the same as Markdown to FILE (a GitHub job summary,
 ``$GITHUB_STEP_SUMMARY``). It exits with 0 when every run matches, 1 otherwise: a run differs or the book recorded
@@ -21,7 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from acteach import cpu, environment, runner  # noqa: E402
+from acteach import cpu, provenance, runner  # noqa: E402
 
 
 def cpu_model() -> str:
@@ -47,12 +47,12 @@ def main() -> int:
     args = parser.parse_args()
     path = ", ".join(f"{name} {value}" for name, value in cpu.math_path().items())
     print(f"CPU: {cpu_model()}\nmath path as the libraries report it: {path}")
-    print(environment.environment_report())
-    specs = environment.check_specs()
-    print(f"training {len(specs)} quick specs x seeds {environment.CHECK_SEEDS.start}-"
-          f"{environment.CHECK_SEEDS.stop - 1}, no cache ...", flush=True)
-    results = runner.run_many(specs, environment.CHECK_SEEDS, use_cache=False, progress=False)
-    comparison = environment.compare(results)
+    print(provenance.environment_report())
+    specs = provenance.check_specs()
+    print(f"training {len(specs)} quick specs x seeds {provenance.CHECK_SEEDS.start}-"
+          f"{provenance.CHECK_SEEDS.stop - 1}, no cache ...", flush=True)
+    results = runner.run_many(specs, provenance.CHECK_SEEDS, use_cache=False, progress=False)
+    comparison = provenance.compare_hashes(results)
     print(comparison.text())
     matched = len(comparison.matching) == comparison.runs
     if args.summary:

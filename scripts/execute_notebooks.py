@@ -12,7 +12,7 @@ Every notebook starts with two generated cells, written here before it executes 
 stamping twice changes nothing): an install cell, which installs acteach from ``repository.url`` of
 ``_config.yml`` at the tag ``v<version>`` of ``pyproject.toml`` (or the commit given with ``--install-ref``) where
 acteach is missing, as on Colab, and is silent where it is installed; and the report of
-:func:`acteach.environment.report_environment`. ``ACTEACH_INSTALL_SOURCE`` overrides the install cell's source
+:func:`acteach.provenance.report_environment`. ``ACTEACH_INSTALL_SOURCE`` overrides the install cell's source
 at run time (``git+file:///path/to/clone@<commit>`` installs from a local clone).
 
 Each notebook runs in a fresh ``python3`` kernel whose working directory is ``notebooks/``, with a time limit of
@@ -103,7 +103,7 @@ if importlib.util.find_spec("acteach") is None:
     importlib.invalidate_caches()'''
 
 ENVIRONMENT_CELL = """\
-from acteach.environment import report_environment
+from acteach.provenance import report_environment
 
 report_environment()  # the environment the book was computed in?"""
 

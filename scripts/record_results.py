@@ -15,7 +15,7 @@ in ``acteach/data/book_hashes.json``. Both are replaced, so runs of an earlier t
 Afterwards ``scripts/execute_notebooks.py`` writes the notebooks' outputs, replaying the stored runs.
 
 ``--restamp`` is for a change to the training code that should not change a number (a refactoring): it retrains
-what the test command retrains (``acteach.environment.retraining_sample``), and only if every run is the stored one bit
+what the test command retrains (``acteach.provenance.retraining_sample``), and only if every run is the stored one bit
 for bit does it name the new code in the index, so that the stored runs replay again.
 
 ``--add`` records runs beside the stored ones instead of replacing them, for runs that a notebook gained without
@@ -44,7 +44,7 @@ sys.path.insert(0, str(REPO / "scripts"))
 
 import execute_notebooks  # noqa: E402  (the executor of the notebooks, beside this script)
 
-from acteach import cpu, environment, cache, runner, store  # noqa: E402
+from acteach import cpu, provenance, cache, runner, store  # noqa: E402
 from acteach.record import RunResult  # noqa: E402
 from acteach.specs import ExperimentSpec  # noqa: E402
 
@@ -55,7 +55,7 @@ BOOK_PYTHON = "3.11"
 def pinned_problems() -> list[str]:
     """Why this process is not the environment of the lock on the pinned path (empty when it is)."""
     pins = dict(re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)$", LOCK.read_text(encoding="utf-8"), re.M))
-    here = environment.current_environment()
+    here = provenance.current_environment()
     problems = [f"{name} {here[name]}, the lock pins {pins[name]}"  # torch's "+cu132" names its build, not a release
                 for name in ("torch", "numpy", "gymnasium") if here[name].split("+")[0] != pins[name]]
     if here["python"] != BOOK_PYTHON:
@@ -142,7 +142,7 @@ def check() -> int:
 def restamp() -> int:
     """Retrain the test command's sample; if every run is the stored one, stamp the index with this code."""
     record = store.index()
-    runs = runner.retrain(environment.retraining_sample())
+    runs = runner.retrain(provenance.retraining_sample())
     differing = [f"{spec.tag} seed {run.seed}" for spec, run in runs
                  if run.result_hash() != record["runs"][spec.key()]["hashes"][str(run.seed)]]
     if differing:
@@ -182,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     execute_notebooks.kernel_environment()
     os.environ[store.REPLAY_VARIABLE] = "0"
-    runner.run_many(environment.check_specs(), environment.CHECK_SEEDS)
+    runner.run_many(provenance.check_specs(), provenance.CHECK_SEEDS)
     failures = [] if args.no_execute or args.add else execute_all_notebooks(args.modes)
     cached = cached_runs(cache.cache_dir())
     if args.add:
@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
                   "instead of adding to them", file=sys.stderr)
             return 1
         cached = with_stored_runs(cached)
-    header = {"environment": environment.current_environment(), "code_version": cache.code_version(),
+    header = {"environment": provenance.current_environment(), "code_version": cache.code_version(),
               "training_code": cache.training_code()}
     record = store.write(store.data_dir(), dict(cached.values()), header)
     size = sum(path.stat().st_size for path in (store.data_dir() / store.RESULTS_FOLDER).glob("*.json.gz"))

@@ -357,6 +357,6 @@ def test_large_batches_train_in_groups_of_lanes_that_fit_the_cache():
 def test_a_run_is_the_same_in_any_group_of_lanes(monkeypatch):
     spec = small("BBSPL-A", max_epoch=2, batch_size=300, critic_steps=5)
     together = [run.result_hash() for run in train(spec, [0, 1, 2, 3, 4])]
-    monkeypatch.setattr(algorithms, "CACHE_BYTES", 2 * spec.batch_size * max(spec.hidden) * 4)
+    monkeypatch.setattr(algorithms, "L2_CACHE_BYTES", 2 * spec.batch_size * max(spec.hidden) * 4)
     assert lane_groups(spec, range(5)) == [[0, 1], [2, 3, 4]]
     assert [run.result_hash() for run in train(spec, [0, 1, 2, 3, 4])] == together

@@ -201,10 +201,10 @@ def test_every_notebook_runs_start_to_end_after_installing_itself(runtime):
 
 
 TRAINING_CHECK = """
-from acteach import environment, run
+from acteach import provenance, run
 from acteach.experiments import get_spec
 results = [run(get_spec(tag, quick=True), [0, 1], progress=False) for tag in ("BMCSP-A", "OSPL-A")]
-print(environment.compare(results).text())
+print(provenance.compare_hashes(results).text())
 """
 
 

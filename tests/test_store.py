@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from acteach import environment, run, store
+from acteach import provenance, run, store
 from acteach.cache import code_version, load_cached, training_code
 from acteach.record import RunResult
 from acteach.experiments import get_spec
@@ -60,7 +60,7 @@ def test_the_runner_replays_only_when_asked(shipped, cache, monkeypatch):
     replayed = run(SPEC, [0, 1], progress=False)
     assert all(each.replayed for each in replayed.runs)
     assert not list(cache.glob("**/*.json")), "a replayed run is not cached as if trained here"
-    assert environment.compare(replayed).text() == (
+    assert provenance.compare_hashes(replayed).text() == (
         "2 runs of 1 experiment: replayed from the book's stored results (ACTEACH_REPLAY=1), not trained here;\n"
         "ACTEACH_REPLAY=0 trains them and compares them with the book's.")
 

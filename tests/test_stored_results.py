@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import pytest
 
-from acteach import environment, runner, store
+from acteach import provenance, runner, store
 from acteach.cache import code_version
 from acteach.experiments import SPECS
 
@@ -36,13 +36,13 @@ def test_every_stored_file_is_whole_and_holds_the_indexed_runs():
 
 
 def test_the_check_set_is_stored():
-    for spec in environment.check_specs():
+    for spec in provenance.check_specs():
         stored = INDEX["runs"].get(spec.key(), {}).get("hashes", {})
-        assert set(map(str, environment.CHECK_SEEDS)) <= set(stored), f"{spec.tag}: check seeds not stored"
+        assert set(map(str, provenance.CHECK_SEEDS)) <= set(stored), f"{spec.tag}: check seeds not stored"
 
 
 def test_the_sample_retrains_every_experiment_in_full_and_every_stored_spec():
-    sample = environment.retraining_sample()
+    sample = provenance.retraining_sample()
     retrained = {spec.key() for spec, _ in sample}
     in_full = [spec for spec, _ in sample if spec != spec.quick()]
     assert {spec.key() for spec in SPECS.values()} <= {spec.key() for spec in in_full}
@@ -54,7 +54,7 @@ def test_the_sample_retrains_every_experiment_in_full_and_every_stored_spec():
 
 @pytest.mark.slow
 def test_retrained_runs_are_the_stored_runs_bit_for_bit():
-    runs = runner.retrain(environment.retraining_sample(), progress=False)
+    runs = runner.retrain(provenance.retraining_sample(), progress=False)
     differing = [f"{spec.tag} seed {run.seed}" for spec, run in runs
                  if run.result_hash() != INDEX["runs"][spec.key()]["hashes"][str(run.seed)]]
     print(f"\n{len(runs)} stored runs retrained, {len(differing)} differ")

@@ -143,7 +143,7 @@ def _runs(results: object) -> Iterator:
 
 
 @dataclass
-class Comparison:
+class HashComparison:
     """The runs of some results sorted by how they compare with the book's hashes."""
 
     matching: list = field(default_factory=list)
@@ -198,11 +198,11 @@ class Comparison:
         return "\n".join(lines)
 
 
-def compare(results: object, record: dict | None = None) -> Comparison:
+def compare_hashes(results: object, record: dict | None = None) -> HashComparison:
     """Sort the runs of ``results`` into matching, differing and unrecorded (see
     :func:`compare_with_book`)."""
     recorded = (book_record() if record is None else record)["runs"]
-    comparison = Comparison()
+    comparison = HashComparison()
     for run in _runs(results):
         expected = recorded.get(run.spec_key, {}).get("hashes", {}).get(str(run.seed))
         if getattr(run, "replayed", False):
@@ -223,7 +223,7 @@ def compare_with_book(results: object) -> None:
     ``results`` is what :func:`acteach.run` or :func:`acteach.run_many` returned,
     a list of such, or single runs.
     """
-    print(compare(results).text())
+    print(compare_hashes(results).text())
 
 
 def _count(number: int, noun: str) -> str:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from acteach import environment, run
+from acteach import provenance, run
 from acteach.report import seed_ranges
 from acteach.results import ExperimentResults
 from acteach.experiments import get_spec
@@ -33,7 +33,7 @@ RECORD = {"runs": {"k1": {"tag": "A", "hashes": {"0": "h0", "1": "h1", "2": "h2"
 def test_the_shipped_hashes_record_the_locked_versions():
     """The environment recorded beside the hashes is the one constraints.txt pins (else: record them again)."""
     pins = dict(re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)$", (REPO / "constraints.txt").read_text(), re.M))
-    book = environment.book_record()["environment"]
+    book = provenance.book_record()["environment"]
     assert book["python"] == "3.11"
     assert book["machine"] == "x86_64"
     for name in ("torch", "numpy", "gymnasium"):
@@ -41,18 +41,18 @@ def test_the_shipped_hashes_record_the_locked_versions():
 
 
 def test_the_test_environment_is_the_pinned_one_and_says_so_in_fixed_words():
-    assert environment.environment_differences() == {}
-    text = environment.environment_report()
+    assert provenance.environment_differences() == {}
+    text = provenance.environment_report()
     assert text.startswith("This is the pinned environment")
-    book = environment.book_record()["environment"]
+    book = provenance.book_record()["environment"]
     assert all(value in text for value in book.values())
     assert "Xeon" not in text and "EPYC" not in text  # nothing that names this machine
 
 
 def test_a_different_environment_lists_what_differs():
-    here = dict(environment.book_record()["environment"], python="3.13", numpy="9.9.9")
-    assert set(environment.environment_differences(here)) == {"python", "numpy"}
-    text = environment.environment_report(here)
+    here = dict(provenance.book_record()["environment"], python="3.13", numpy="9.9.9")
+    assert set(provenance.environment_differences(here)) == {"python", "numpy"}
+    text = provenance.environment_report(here)
     assert text.startswith("This is not the pinned environment")
     differing = [line for line in text.splitlines() if line.endswith("<- differs")]
     assert len(differing) == 2 and "3.13" in differing[0] and "9.9.9" in differing[1]
@@ -61,7 +61,7 @@ def test_a_different_environment_lists_what_differs():
 def test_comparison_sorts_runs_into_matching_differing_and_unrecorded():
     runs = [FakeRun("A", "k1", 0, "h0"), FakeRun("A", "k1", 1, "other"), FakeRun("A", "k1", 2, "h2"),
             FakeRun("B", "k2", 0, "x")]
-    comparison = environment.compare({"A": runs[:3], "B": [runs[3]]}, RECORD)
+    comparison = provenance.compare_hashes({"A": runs[:3], "B": [runs[3]]}, RECORD)
     assert [run.seed for run in comparison.matching] == [0, 2]
     assert comparison.differing == [runs[1]]
     assert comparison.unrecorded == [runs[3]]
@@ -73,7 +73,7 @@ def test_comparison_sorts_runs_into_matching_differing_and_unrecorded():
 
 def test_all_matching_runs_give_one_line():
     runs = [FakeRun("A", "k1", seed, f"h{seed}") for seed in range(3)]
-    assert environment.compare(runs, RECORD).text() == (
+    assert provenance.compare_hashes(runs, RECORD).text() == (
         "3 runs of 1 experiment: all give the book's results bit for bit (their result hashes are the book's).")
 
 
@@ -83,15 +83,15 @@ def test_seed_lists_are_compressed_to_ranges():
 
 def test_compare_rejects_what_holds_no_runs():
     with pytest.raises(TypeError, match="compare_with_book takes runs"):
-        environment.compare(42, RECORD)
+        provenance.compare_hashes(42, RECORD)
 
 
 def test_a_quick_run_here_gives_the_shipped_hash(cache, capsys):
     """End to end: one run of the check set, trained here, matches the hash the book recorded for it."""
     spec = get_spec("BMCSP-A", quick=True)
-    assert spec.key() in environment.book_record()["runs"], "the check set is not stored: scripts/record_results.py"
+    assert spec.key() in provenance.book_record()["runs"], "the check set is not stored: scripts/record_results.py"
     results = run(spec, [0], workers=1, progress=False)
     assert isinstance(results, ExperimentResults)
-    environment.compare_with_book(results)
+    provenance.compare_with_book(results)
     assert capsys.readouterr().out == ("1 run of 1 experiment: all give the book's results bit for bit "
                                        "(their result hashes are the book's).\n")
