@@ -8,9 +8,8 @@ import os
 import sys
 from collections.abc import Sequence
 
-from .cluster import ClusterError
+from .errors import ActeachError, SpecError
 from .runner import BOOK_SEEDS, RAY_ADDRESS_VARIABLE, check_seeds
-from .store import StoreError
 from .experiments import SPECS, VARIANTS, get_spec, valid_tags
 from .specs import ExperimentSpec
 
@@ -28,18 +27,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "seeds", None) is not None:
         try:
             check_seeds(args.seeds)
-        except ValueError as error:
+        except SpecError as error:
             args.seed_parser.error(str(error))
     try:
         specs = [get_spec(tag) for tag in getattr(args, "tags", None) or []]
-    except KeyError as error:
-        print(f"acteach: error: {error.args[0]}", file=sys.stderr)
-        return 2
-    try:
         return args.handler(args, specs)
-    except (ClusterError, StoreError) as error:
+    except ActeachError as error:
         print(f"acteach: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("acteach: interrupted; every run that had finished is in the results "
+              "cache, and the same command trains the rest", file=sys.stderr)
+        return 130
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -177,13 +176,7 @@ def _plot(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
 def _report(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
     from .report import cached_report
 
-    try:
-        text = cached_report(specs or list(SPECS.values()), args.seeds)
-    # runs not trained yet, an experiment without 2019 runs, damaged 2019 data
-    except ValueError as error:
-        print(f"acteach: error: {error}", file=sys.stderr)
-        return 2
-    print(text)
+    print(cached_report(specs or list(SPECS.values()), args.seeds))
     return 0
 
 
@@ -217,21 +210,17 @@ def _sweep(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
     from .sweeps import grid, parse_axis
 
     quick = os.environ.get("ACTEACH_QUICK") == "1"
-    try:
-        if args.what in STUDIES:
-            if args.axes:
-                raise ValueError(f"the study {args.what} takes no FIELD=VALUES")
-            sweep = study(args.what, args.full, args.seeds, quick=quick).sweep
-        else:
-            if not args.axes:
-                raise ValueError(f"sweep {args.what} needs at least one FIELD=VALUES "
-                                 f"(or name a study: {', '.join(STUDIES)})")
-            base = get_spec(args.what, quick=quick)
-            sweep = grid(base, dict(parse_axis(text, base) for text in args.axes),
-                         args.seeds)
-    except (KeyError, ValueError) as error:
-        print(f"acteach: error: {error.args[0]}", file=sys.stderr)
-        return 2
+    if args.what in STUDIES:
+        if args.axes:
+            raise SpecError(f"the study {args.what} takes no FIELD=VALUES")
+        sweep = study(args.what, args.full, args.seeds, quick=quick).sweep
+    else:
+        if not args.axes:
+            raise SpecError(f"sweep {args.what} needs at least one FIELD=VALUES "
+                            f"(or name a study: {', '.join(STUDIES)})")
+        base = get_spec(args.what, quick=quick)
+        sweep = grid(base, dict(parse_axis(text, base) for text in args.axes),
+                     args.seeds)
     if args.list:
         print(f"sweep {sweep.name}: {len(sweep.points)} specs x {len(sweep.seeds)} seeds "
               f"= {sweep.runs} runs, {sweep.missing()} to train")

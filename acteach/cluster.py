@@ -17,6 +17,7 @@ import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from .errors import ActeachError
 from . import cpu
 from .cache import code_version
 from .record import RunResult
@@ -26,7 +27,7 @@ CONNECT_SECONDS = 5.0
 """How long to wait for the cluster's port to answer before giving up."""
 
 
-class ClusterError(RuntimeError):
+class ClusterError(ActeachError, RuntimeError):
     """Training on Ray was asked for but cannot happen; the message is one line that says
     how to fix it."""
 

@@ -8,6 +8,7 @@ and notes below can be reworded without touching the code version of a single ru
 
 from __future__ import annotations
 
+from .errors import UnknownExperimentError
 from .specs import TWO_INPUT_2019, ExperimentSpec
 
 _SPECS = (
@@ -127,13 +128,14 @@ ALIASES: dict[str, str] = {"BMCSPL-A": "BMCSP-A", "BMCSPL-NoD-A": "BMCSPN-NoD-A"
 
 def get_spec(tag: str, quick: bool = False) -> ExperimentSpec:
     """The spec with this tag (or 2019 alias), or its :meth:`~ExperimentSpec.quick`
-    version; ``KeyError`` listing the valid tags otherwise."""
+    version; :class:`~acteach.errors.UnknownExperimentError` (a ``KeyError``)
+    listing the valid tags otherwise."""
     name = ALIASES.get(tag, tag)
     for specs in (SPECS, VARIANTS):
         if name in specs:
             return specs[name].quick() if quick else specs[name]
-    raise KeyError(f"unknown experiment tag {tag!r}; "
-                   f"valid tags: {', '.join(valid_tags())}")
+    raise UnknownExperimentError(f"unknown experiment tag {tag!r}; "
+                                 f"valid tags: {', '.join(valid_tags())}")
 
 
 def valid_tags() -> list[str]:

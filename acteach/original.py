@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+from .errors import ActeachError, UnknownExperimentError
 from .record import RunResult
 from .results import ExperimentResults
 from .experiments import ALIASES, SPECS
@@ -40,7 +41,7 @@ _HEADERS = {
 }
 
 
-class OriginalDataError(ValueError):
+class OriginalDataError(ActeachError, ValueError):
     """A 2019 data file is missing, unreadable or inconsistent; the message names the file
     and the line."""
 
@@ -50,8 +51,8 @@ def load_2019(tag: str, directory: Path | None = None) -> ExperimentResults:
     in run order."""
     tag = ALIASES.get(tag, tag)
     if tag not in SPECS:
-        raise KeyError(f"no 2019 runs of {tag!r}; the 2019 runs are of: "
-                       f"{', '.join(SPECS)}")
+        raise UnknownExperimentError(f"no 2019 runs of {tag!r}; the 2019 runs are of: "
+                                     f"{', '.join(SPECS)}")
     return load_2019_all(directory)[tag]
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import textwrap
 from collections.abc import Iterable, Sequence
 
+from .errors import ActeachError, UnknownExperimentError
 from .evidence import (ALPHA, fisher_power, narrowest_rate_margin, rate_equivalence_power,
                        shift_for_power)
 from .original import load_2019_all
@@ -216,7 +217,7 @@ def seed_ranges(seeds: Sequence[int], separator: str = " ") -> str:
                           for low, high in ranges)
 
 
-class MissingRunsError(ValueError):
+class MissingRunsError(ActeachError, ValueError):
     """Some runs the report needs are not in the results cache; the message says which,
     and how to train them."""
 
@@ -252,7 +253,7 @@ def cached_report(specs: Sequence[ExperimentSpec],
     :class:`MissingRunsError` if a run is not cached."""
     without = [spec.tag for spec in specs if spec.tag not in SPECS]
     if without:
-        raise ValueError(f"no 2019 runs of {', '.join(without)}; the 2019 runs are of: "
-                         f"{', '.join(SPECS)}")
+        raise UnknownExperimentError(f"no 2019 runs of {', '.join(without)}; "
+                                     f"the 2019 runs are of: {', '.join(SPECS)}")
     ours = cached_results(specs, seeds)
     return report_text(ours.values(), load_2019_all())

@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterable, Sequence
 
 from . import cpu, store
 from .cache import cache_run, load_cached, training_code
+from .errors import SpecError
 from .record import RunResult
 from .results import ExperimentResults
 from .specs import ExperimentSpec
@@ -64,7 +65,7 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
     """
     seeds = check_seeds(seeds)
     if len({spec.tag for spec in specs}) != len(specs):
-        raise ValueError("specs must have distinct tags")
+        raise SpecError("specs must have distinct tags")
     found: dict[tuple[str, int], RunResult] = {}
     todo: list[tuple[ExperimentSpec, int]] = []
     replay = use_cache and store.replay_enabled()
@@ -125,19 +126,19 @@ def usable_cores() -> int:
 
 
 def check_seeds(seeds: Iterable[int]) -> list[int]:
-    """The seeds as a list; ``ValueError`` unless they are at least one
-    non-negative integer, each named once (a seed named twice would train and store
-    one run twice)."""
+    """The seeds as a list; :class:`~acteach.errors.SpecError` (a ``ValueError``) unless
+    they are at least one non-negative integer, each named once (a seed named twice
+    would train and store one run twice)."""
     seeds = list(seeds)
     if not seeds:
-        raise ValueError("seeds must name at least one seed")
+        raise SpecError("seeds must name at least one seed")
     for seed in seeds:
         if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-            raise ValueError(f"seeds must be non-negative integers, got {seed!r}")
+            raise SpecError(f"seeds must be non-negative integers, got {seed!r}")
     repeated = sorted({seed for seed in seeds if seeds.count(seed) > 1})
     if repeated:
-        raise ValueError(f"seeds must be distinct, got {', '.join(map(str, repeated))} "
-                         "more than once")
+        raise SpecError(f"seeds must be distinct, got {', '.join(map(str, repeated))} "
+                        "more than once")
     return seeds
 
 

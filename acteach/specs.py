@@ -15,6 +15,8 @@ import json
 from dataclasses import dataclass, field
 from typing import Literal
 
+from .errors import SpecError
+
 Algorithm = Literal["batch", "online"]
 Network = Literal["split", "shared", "shared_lower"]
 Target = Literal["monte_carlo", "bootstrap", "two_input"]
@@ -99,11 +101,11 @@ class Quirks:
         for name in ("zero_bootstrap_at_chunk_end", "residual_gradient",
                      "cut_last_episode", "refresh_targets", "normalize_advantage"):
             if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"quirks.{name} must be a bool, "
-                                 f"got {getattr(self, name)!r}")
+                raise SpecError(f"quirks.{name} must be a bool, "
+                                f"got {getattr(self, name)!r}")
         if not 0.0 < self.leaky_relu_slope < 1.0:
-            raise ValueError("quirks.leaky_relu_slope must be in (0, 1), "
-                             f"got {self.leaky_relu_slope!r}")
+            raise SpecError("quirks.leaky_relu_slope must be in (0, 1), "
+                            f"got {self.leaky_relu_slope!r}")
 
 
 TWO_INPUT_2019 = Quirks(terminal="never", residual_gradient=True,
@@ -200,41 +202,41 @@ class ExperimentSpec:
         """Raise ``ValueError`` naming the first field whose value cannot describe
         a run."""
         if not isinstance(self.tag, str) or not self.tag.strip():
-            raise ValueError(f"tag must be a non-empty string, got {self.tag!r}")
+            raise SpecError(f"tag must be a non-empty string, got {self.tag!r}")
         _require_choice("algorithm", self.algorithm, ALGORITHMS)
         _require_choice("network", self.network, NETWORKS)
         _require_choice("target", self.target, TARGETS)
         _require_choice("activation", self.activation, ACTIVATIONS)
         if not _is_real(self.gamma) or not 0.0 < self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in (0, 1], got {self.gamma!r}")
+            raise SpecError(f"gamma must be in (0, 1], got {self.gamma!r}")
         for name in ("batch_size", "max_epoch", "critic_steps", "stage_size"):
             value = getattr(self, name)
             if not _is_int(value) or value <= 0:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+                raise SpecError(f"{name} must be a positive integer, got {value!r}")
         for name in ("actor_lr", "critic_lr"):
             value = getattr(self, name)
             if not _is_real(value) or not 0.0 < value < float("inf"):
-                raise ValueError(f"{name} must be a positive finite number, "
-                                 f"got {value!r}")
+                raise SpecError(f"{name} must be a positive finite number, "
+                                f"got {value!r}")
         if not isinstance(self.hidden, tuple) or not self.hidden:
-            raise ValueError("hidden must be a non-empty tuple of layer sizes, "
-                             f"got {self.hidden!r}")
+            raise SpecError("hidden must be a non-empty tuple of layer sizes, "
+                            f"got {self.hidden!r}")
         if not all(_is_int(size) and size > 0 for size in self.hidden):
-            raise ValueError(f"hidden must hold positive integers, got {self.hidden!r}")
+            raise SpecError(f"hidden must hold positive integers, got {self.hidden!r}")
         if not isinstance(self.discounted, bool):
-            raise ValueError(f"discounted must be a bool, got {self.discounted!r}")
+            raise SpecError(f"discounted must be a bool, got {self.discounted!r}")
         if not isinstance(self.quirks, Quirks):
-            raise ValueError(f"quirks must be a Quirks, got {type(self.quirks).__name__}")
+            raise SpecError(f"quirks must be a Quirks, got {type(self.quirks).__name__}")
         self.quirks.validate()
         if self.algorithm == "online" and self.target == "monte_carlo":
-            raise ValueError("target 'monte_carlo' needs whole episodes: "
-                             "it is only available with algorithm 'batch'")
+            raise SpecError("target 'monte_carlo' needs whole episodes: "
+                            "it is only available with algorithm 'batch'")
         if self.quirks.residual_gradient and self.target != "two_input":
-            raise ValueError("quirks.residual_gradient needs target 'two_input': "
-                             "only that critic sees V(s') inside its loss")
+            raise SpecError("quirks.residual_gradient needs target 'two_input': "
+                            "only that critic sees V(s') inside its loss")
         if self.env_id not in ("CartPole-v0", "CartPole-v1"):
-            raise ValueError("env_id must be 'CartPole-v0' or 'CartPole-v1', "
-                             f"got {self.env_id!r}")
+            raise SpecError("env_id must be 'CartPole-v0' or 'CartPole-v1', "
+                            f"got {self.env_id!r}")
 
     def replace(self, **changes: object) -> ExperimentSpec:
         """A copy with some fields changed (validated like any spec). ``quirks`` may be
@@ -283,8 +285,8 @@ class ExperimentSpec:
 
 def _require_choice(name: str, value: object, choices: tuple[str, ...]) -> None:
     if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}; "
-                         f"got {value!r}")
+        raise SpecError(f"{name} must be one of {', '.join(map(repr, choices))}; "
+                        f"got {value!r}")
 
 
 def _is_int(value: object) -> bool:

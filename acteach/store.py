@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from .errors import ActeachError
 from .record import RunResult
 from .specs import ExperimentSpec
 
@@ -40,7 +41,7 @@ REGENERATE = "scripts/record_results.py"
 REPLAY_VARIABLE = "ACTEACH_REPLAY"
 
 
-class StoreError(RuntimeError):
+class StoreError(ActeachError, RuntimeError):
     """The stored results are missing, truncated or altered; the message is one line
     naming the file and the fix."""
 

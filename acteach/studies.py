@@ -19,6 +19,7 @@ import dataclasses
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from .errors import SpecError
 from .results import ExperimentResults
 from .runner import BOOK_SEEDS
 from .experiments import SPECS, get_spec
@@ -101,8 +102,8 @@ def affects(field: str, spec: ExperimentSpec) -> bool:
     reaches the code it switches (tests check that the others train the same bits whatever
     the field says)."""
     if field not in QUIRK_FIELDS:
-        raise ValueError(f"unknown Quirks field {field!r}; "
-                         f"fields: {', '.join(QUIRK_FIELDS)}")
+        raise SpecError(f"unknown Quirks field {field!r}; "
+                        f"fields: {', '.join(QUIRK_FIELDS)}")
     reaches = {
         "zero_bootstrap_at_chunk_end": (spec.algorithm == "online"
                                         and spec.target == "bootstrap"),
@@ -126,7 +127,7 @@ def switched(field: str, spec: ExperimentSpec) -> object:
                   getattr(Quirks(), field)):
         if value is not None and value != own:
             return value
-    raise ValueError(f"quirks.{field} has no other value to study for {spec.tag}")
+    raise SpecError(f"quirks.{field} has no other value to study for {spec.tag}")
 
 
 def details(experiments: dict[str, Iterable[str]] | None = None,
@@ -185,7 +186,7 @@ def study(name: str, full: bool = False, seeds: Iterable[int] = BOOK_SEEDS,
         return details(None if full else DETAILS_CI, seeds, title, quick)
     if name == "sensitivity":
         return sensitivity(None if full else SENSITIVITY_CI, seeds, title, quick)
-    raise ValueError(f"unknown study {name!r}; studies: {', '.join(STUDIES)}")
+    raise SpecError(f"unknown study {name!r}; studies: {', '.join(STUDIES)}")
 
 
 STUDIES = ("details", "sensitivity")

@@ -25,6 +25,7 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
+from .errors import SpecError
 from .results import ExperimentResults
 from .cache import cache_path
 from .runner import BOOK_SEEDS, check_seeds, run_many
@@ -61,11 +62,11 @@ def point(base: ExperimentSpec,
     for path, value in changes:
         section, _, name = path.rpartition(".")
         if section not in ("", "quirks"):
-            raise ValueError(f"unknown field {path!r}: a sweep changes spec fields "
-                             "or quirks.<field>")
+            raise SpecError(f"unknown field {path!r}: a sweep changes spec fields "
+                            "or quirks.<field>")
         known = _quirk_fields() if section else _spec_fields()
         if name not in known:
-            raise ValueError(f"unknown field {path!r}; fields: {', '.join(known)}")
+            raise SpecError(f"unknown field {path!r}; fields: {', '.join(known)}")
         (quirks if section else fields)[name] = value
     if quirks:
         fields["quirks"] = quirks
@@ -75,7 +76,7 @@ def point(base: ExperimentSpec,
     try:
         spec = base.replace(tag=tag, **fields)
     except (TypeError, ValueError) as error:
-        raise ValueError(f"sweep point {tag}: {error}") from None
+        raise SpecError(f"sweep point {tag}: {error}") from None
     return Point(base, changes, spec)
 
 
@@ -97,8 +98,8 @@ class Sweep:
         tags = [each.spec.tag for each in self.points]
         if len(set(tags)) != len(tags):
             repeated = next(tag for tag in tags if tags.count(tag) > 1)
-            raise ValueError(f"sweep {self.name}: two different points are both "
-                             f"tagged {repeated}")
+            raise SpecError(f"sweep {self.name}: two different points are both "
+                            f"tagged {repeated}")
 
     @property
     def specs(self) -> list[ExperimentSpec]:
@@ -172,7 +173,7 @@ def parse_axis(text: str, base: ExperimentSpec) -> tuple[str, tuple[object, ...]
     as the type of ``base``'s value (``hidden`` as ``32x32``, booleans as true/false)."""
     path, equals, values = text.partition("=")
     if not equals or not values:
-        raise ValueError(f"an axis is FIELD=VALUE[,VALUE...], got {text!r}")
+        raise SpecError(f"an axis is FIELD=VALUE[,VALUE...], got {text!r}")
     # an unknown field is named here, before any value is read
     point(base, [(path, _value(base, path))])
     current = _value(base, path)
@@ -202,8 +203,8 @@ def _read(path: str, word: str, current: object) -> object:
     except (KeyError, ValueError):
         kind = {bool: "true or false", tuple: "sizes like 32x32", int: "an integer",
                 float: "a number"}
-        raise ValueError(f"{path}: cannot read {word!r} as "
-                         f"{kind.get(type(current), 'a value')}") from None
+        raise SpecError(f"{path}: cannot read {word!r} as "
+                        f"{kind.get(type(current), 'a value')}") from None
 
 
 def _value(spec: ExperimentSpec, path: str) -> object:

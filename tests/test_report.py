@@ -2,6 +2,7 @@ import pytest
 
 from acteach import runner
 from acteach.cache import cache_run
+from acteach.errors import UnknownExperimentError
 from acteach.original import load_2019_all
 from acteach.report import MissingRunsError, cached_report, cached_results, group_successes, report_text, seed_ranges
 from acteach.experiments import SPECS, VARIANTS
@@ -72,5 +73,5 @@ def test_cached_report_against_the_2019_runs(cache):
     assert text == report_text([cached_results([spec], range(5))["OSHA-A"]], load_2019_all())
     assert text.splitlines()[1] == "OSHA-A"
     assert text.splitlines()[3].split()[:4] == ["solved", "2/5", "2/5", "+0.00"]
-    with pytest.raises(ValueError, match="no 2019 runs of OSTWO-H-SL; the 2019 runs are of: BMCSP-A"):
+    with pytest.raises(UnknownExperimentError, match="no 2019 runs of OSTWO-H-SL; the 2019 runs are of: BMCSP-A"):
         cached_report([VARIANTS["OSTWO-H-SL"]], range(5))
