@@ -1,19 +1,22 @@
 """acteach: one-step Advantage Actor-Critic, derived, implemented and reproduced
 on CartPole-v0.
 
-Two agents: :mod:`~acteach.a2c`, the readable one (one seed, torch.nn and autograd,
-one function per equation), and the engine that the experiments run on, which trains the
-seeds of an experiment side by side: :mod:`~acteach.collection` (episodes and batches),
-:mod:`~acteach.lanes` (seeds side by side), :mod:`~acteach.algorithms` (the update and the
-two loops), :mod:`~acteach.networks` (hand-written gradients) and :mod:`~acteach.envs`.
-Around them: :mod:`~acteach.specs` (the experiments), :mod:`~acteach.returns`
-and :mod:`~acteach.strategies` (targets and advantages), :mod:`~acteach.record`
-(one run), :mod:`~acteach.runner` (workers and the cache), :mod:`~acteach.sweeps`
-and :mod:`~acteach.studies` (grids of experiments), :mod:`~acteach.results`,
-:mod:`~acteach.stats` and :mod:`~acteach.evidence` (summaries, tests, equivalence and
-power), :mod:`~acteach.original`, :mod:`~acteach.reproduction` and :mod:`~acteach.report`
-(the 2019 runs, the comparison with them and its verdicts), :mod:`~acteach.plots` and
-:mod:`~acteach.cli`.
+The modules stand in layers, each importing only from its own and those below it
+(``tests/test_architecture.py`` checks the import graph). *Foundations*:
+:mod:`~acteach.specs` and :mod:`~acteach.experiments` (what a run is, and the essay's
+experiments), :mod:`~acteach.rules` and :mod:`~acteach.returns` (what both agents compute
+alike), :mod:`~acteach.envs`, :mod:`~acteach.cpu`, :mod:`~acteach.record`,
+:mod:`~acteach.results`, :mod:`~acteach.stats`, :mod:`~acteach.errors`. *Agents*:
+:mod:`~acteach.a2c`, the readable one (one seed, torch.nn and autograd), and the engine
+the experiments run on, which trains the seeds of an experiment side by side
+(:mod:`~acteach.networks`, :mod:`~acteach.collection`, :mod:`~acteach.lanes`,
+:mod:`~acteach.algorithms`). *Running*: :mod:`~acteach.cache`, :mod:`~acteach.store`,
+:mod:`~acteach.runner`, :mod:`~acteach.schedule`, :mod:`~acteach.cluster`,
+:mod:`~acteach.sweeps`, :mod:`~acteach.studies`. *Analysis*: :mod:`~acteach.original`,
+:mod:`~acteach.evidence`, :mod:`~acteach.reproduction`, :mod:`~acteach.report`.
+*Exhibits*: :mod:`~acteach.plots`, :mod:`~acteach.diagrams`, :mod:`~acteach.strategies`,
+:mod:`~acteach.variance`, :mod:`~acteach.provenance`, :mod:`~acteach.notebook`. And the
+command line, :mod:`~acteach.cli`.
 """
 
 from .cpu import pin_this_process
