@@ -1,10 +1,12 @@
 """Test-session setup for the unit tests and the notebooks (nbval).
 
-acteach is imported before anything loads torch or numpy, so that this process, and every notebook kernel it
-starts, computes on the pinned CPU path. Every session starts from an empty results cache, progress bars stay off
-(the suite compares outputs), and the notebooks replay their runs from the book's stored results
-(``ACTEACH_REPLAY=1``, unless set otherwise): ``tests/test_stored_results.py`` retrains a sample of those runs in
-the same session and requires them bit for bit, so what nbval compares rests on runs this code computes.
+acteach is imported before anything loads torch or numpy, so that this process, and every
+notebook kernel it starts, computes on the pinned CPU path. Every session starts from an
+empty results cache, progress bars stay off (the suite compares outputs), and the
+notebooks replay their runs from the book's stored results (``ACTEACH_REPLAY=1``, unless
+set otherwise): ``tests/test_stored_results.py`` retrains a sample of those runs in the
+same session and requires them bit for bit, so what nbval compares rests on runs this
+code computes.
 """
 
 import atexit
@@ -16,7 +18,8 @@ import acteach  # noqa: F401  (sets the CPU pinning variables before torch and n
 
 os.environ["ACTEACH_PROGRESS"] = "0"
 os.environ.setdefault("ACTEACH_REPLAY", "1")
-# CI names an empty directory (ACTEACH_TEST_CACHE) to publish the book from the runs the suite verified.
+# CI names an empty directory (ACTEACH_TEST_CACHE) to publish the book from the runs the
+# suite verified.
 if os.environ.get("ACTEACH_TEST_CACHE"):
     os.environ["ACTEACH_CACHE"] = os.environ["ACTEACH_TEST_CACHE"]
 else:
