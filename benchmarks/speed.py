@@ -11,8 +11,9 @@ Prints, in one run and on empty caches:
   branch, and OpenBLAS's Haswell kernels;
 * where the time goes: a batch agent's critic fitting against this core's matrix-multiply rate (FLOP-bound), and
   an online update against the cost of dispatching its tensor operations (dispatch-bound);
-* online actor-critic at the OSPL-A spec with 5 seeds on every core, and SB3 A2C doing the same kind of work as its
-  users would: one process per core, one env each, a [32, 32] network, n_steps 8.
+* online actor-critic at the OSPL-A spec, 6 seeds on 2 cores (at least 5, a multiple of the cores), per core-second
+  of training, each timed inside the processes that train: the engine, the readable agent (what the engine buys),
+  and SB3 A2C doing the same kind of work as its users would (one env, a [32, 32] network, n_steps 8).
 
     python benchmarks/speed.py [--seeds 30] [--skip-full] [--baseline REF] [--sb3-steps 20000] [--quick]
 
@@ -30,7 +31,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import acteach  # noqa: F401  (before torch: pins this process's CPU math path, as in the workers)
@@ -38,14 +39,27 @@ import acteach  # noqa: F401  (before torch: pins this process's CPU math path, 
 REPO = Path(__file__).resolve().parents[1]
 
 SB3_SCRIPT = """
-import sys, time, warnings
+import json, sys, time, warnings
 import torch
 torch.set_num_threads(1)
 from stable_baselines3 import A2C
 warnings.filterwarnings("ignore")  # after the imports, which set filters of their own
 seed, steps = int(sys.argv[1]), int(sys.argv[2])
 model = A2C("MlpPolicy", "CartPole-v0", n_steps=8, policy_kwargs=dict(net_arch=[32, 32]), seed=seed, device="cpu")
+start = time.perf_counter()  # learn() alone: the interpreter's start and the imports are not SB3's training
 model.learn(steps)
+print(json.dumps({"steps": steps, "seconds": time.perf_counter() - start}))
+"""
+
+READABLE_SCRIPT = """
+import json, sys, time
+import acteach
+from acteach import a2c
+from acteach.experiments import get_spec
+spec, seed = get_spec("OSPL-A", quick=sys.argv[2] == "quick"), int(sys.argv[1])
+start = time.perf_counter()
+run = a2c.train(spec, seed)
+print(json.dumps({"steps": run.env_steps[-1], "seconds": time.perf_counter() - start}))
 """
 
 REPRODUCTION_SCRIPT = """
@@ -262,13 +276,6 @@ def _count_operations(work) -> int:
     return Counter.calls
 
 
-def sb3_run(args: tuple[int, int]) -> float:
-    seed, steps = args
-    start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", SB3_SCRIPT, str(seed), str(steps)], check=True)
-    return time.perf_counter() - start
-
-
 def main() -> None:
     from acteach.runner import BOOK_SEEDS
 
@@ -282,9 +289,9 @@ def main() -> None:
     args = parser.parse_args()
 
     from acteach import cpu
-    from acteach.experiments import get_spec
+    from acteach.runner import usable_cores
 
-    cores = os.cpu_count() or 1
+    cores = usable_cores()
     path = ", ".join(f"{name} {value}" for name, value in cpu.math_path().items())
     print(f"machine: {cores} cores, {_cpu_name()}; math path: {path}"
           + (" (quick specs: not speed figures)" if args.quick else ""))
@@ -293,35 +300,58 @@ def main() -> None:
     matrix_products()
     where_the_time_goes(args.quick)
 
-    online = get_spec("OSPL-A", quick=args.quick)
-    wall, results = timed_run([online], range(5), cores)
-    ours = steps_of(results["OSPL-A"]) / wall
-    print(f"\nonline actor-critic, OSPL-A, 5 seeds on {cores} cores: {steps_of(results['OSPL-A'])} env steps "
-          f"in {wall:.1f} s = {ours:.0f} env steps/s")
+    online_agents(cores, args.sb3_steps, args.quick)
 
+
+def online_agents(cores: int, sb3_steps: int, quick: bool) -> None:
+    """Online actor-critic at OSPL-A's spec by the engine, the readable agent and SB3's A2C, each timed inside the
+    processes that train (neither the interpreters' start nor the imports), with a number of seeds that keeps every
+    core busy to the end, and compared per core-second of training."""
+    from acteach.experiments import get_spec
+
+    seeds = range(cores * -(-5 // cores))  # at least 5, a multiple of the cores
+    online = get_spec("OSPL-A", quick=quick)
+    work = []
+    wall, results = timed_run([online], seeds, cores, on_task=lambda spec, task_seeds, seconds: work.append(seconds))
+    engine = steps_of(results["OSPL-A"]) / sum(work)
+    print(f"\nonline actor-critic, OSPL-A, {len(seeds)} seeds on {cores} cores; env steps per core-second of "
+          "training, timed inside the training processes:")
+    print(f"  acteach engine (lanes, hand-written gradients): {engine:8.0f}  "
+          f"({steps_of(results['OSPL-A'])} steps, {sum(work):.1f} worker-s, {wall:.1f} s wall)")
+    readable = _per_core_second(READABLE_SCRIPT, [[str(seed), "quick" if quick else "full"] for seed in seeds], cores)
+    print(f"  acteach readable agent (torch.nn, autograd):   {readable:8.0f}  (engine / readable: "
+          f"{engine / readable:.1f}x)")
     try:
         import stable_baselines3
     except ImportError:
-        print("stable-baselines3 is not installed (pip install -e '.[sb3]'): no comparison")
+        print("  stable-baselines3 is not installed (pip install -e '.[sb3]'): no comparison")
         return
-    start = time.perf_counter()
-    with ProcessPoolExecutor(cores) as pool:
-        list(pool.map(sb3_run, [(seed, args.sb3_steps) for seed in range(5)]))
-    wall = time.perf_counter() - start
-    theirs = 5 * args.sb3_steps / wall
-    print(f"SB3 {stable_baselines3.__version__} A2C, 5 seeds x {args.sb3_steps} steps, one process per core, "
-          f"one env, [32, 32], n_steps 8: {wall:.1f} s = {theirs:.0f} env steps/s")
-    print(f"acteach / SB3: {ours / theirs:.1f}x")
+    theirs = _per_core_second(SB3_SCRIPT, [[str(seed), str(sb3_steps)] for seed in seeds], cores)
+    print(f"  SB3 {stable_baselines3.__version__} A2C, one env, [32, 32], n_steps 8, {sb3_steps} steps a seed: "
+          f"{theirs:8.0f}  (engine / SB3: {engine / theirs:.1f}x; readable / SB3: {readable / theirs:.1f}x)")
 
 
-def timed_run(specs, seeds, workers):
+def _per_core_second(script: str, arguments: list[list[str]], cores: int) -> float:
+    """Env steps per second of training of ``script`` run once per argument list, ``cores`` processes at a time on
+    the pinned CPU math path; each run prints {"steps", "seconds"} as timed inside it."""
+    from acteach import cpu
+
+    with cpu.pinned_environment(), ThreadPoolExecutor(cores) as pool:
+        runs = list(pool.map(lambda argv: json.loads(subprocess.run(
+            [sys.executable, "-c", script, *argv], check=True, capture_output=True, text=True,
+            cwd=tempfile.gettempdir(), env=dict(os.environ, PYTHONPATH=str(REPO))).stdout.splitlines()[-1]),
+            arguments))
+    return sum(run["steps"] for run in runs) / sum(run["seconds"] for run in runs)
+
+
+def timed_run(specs, seeds, workers, on_task=None):
     """Train in this process's workers on an empty cache; returns (wall seconds, results by tag)."""
     from acteach.runner import run_many
 
     with tempfile.TemporaryDirectory() as cache:
         os.environ["ACTEACH_CACHE"], os.environ["ACTEACH_REPLAY"] = cache, "0"
         start = time.perf_counter()
-        results = run_many(specs, seeds, workers=workers, progress=False)
+        results = run_many(specs, seeds, workers=workers, progress=False, on_task=on_task)
         return time.perf_counter() - start, results
 
 
