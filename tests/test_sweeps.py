@@ -243,3 +243,12 @@ def test_points_are_plain_frozen_data():
     with pytest.raises(dataclasses.FrozenInstanceError):
         each.changes = ()
     assert each.base == OSPL and each.changes == (("gamma", 0.9),)
+
+
+def test_the_modules_example_gives_what_it_shows():
+    import doctest
+
+    from acteach import sweeps
+
+    outcome = doctest.testmod(sweeps)
+    assert outcome.attempted > 0 and outcome.failed == 0
