@@ -142,16 +142,22 @@ def check() -> int:
 def restamp() -> int:
     """Retrain the test command's sample; if every run is the stored one, stamp the index with this code."""
     record = store.index()
+    # The code is read before the workers start, and again after: an edit made while they train would otherwise
+    # be stamped with runs it did not compute.
+    version, code = cache.code_version(), cache.training_code()
     runs = runner.retrain(provenance.retraining_sample())
+    if (cache.code_version.__wrapped__(), cache.training_code.__wrapped__()) != (version, code):  # read anew
+        print("the training code changed while the sample was retraining: run --restamp again", file=sys.stderr)
+        return 1
     differing = [f"{spec.tag} seed {run.seed}" for spec, run in runs
                  if run.result_hash() != record["runs"][spec.key()]["hashes"][str(run.seed)]]
     if differing:
         print(f"{len(differing)} of {len(runs)} retrained runs differ ({', '.join(differing[:10])}): this code "
               "computes other numbers; record the results again instead", file=sys.stderr)
         return 1
-    store.restamp(cache.code_version(), cache.training_code())
+    store.restamp(version, code)
     print(f"{len(runs)} runs retrained bit for bit; the stored results are now stamped with training code "
-          f"{cache.code_version()} (was {record['code_version']})")
+          f"{version} (was {record['code_version']})")
     return 0
 
 
