@@ -55,8 +55,9 @@ def test_the_code_version_reads_what_the_code_computes_not_what_it_says():
 
 
 def test_the_training_modules_are_the_engine_and_what_it_imports():
-    assert training_modules() == {"algorithms", "collection", "cpu", "envs", "lanes", "matmul", "networks", "rules",
-                                         "record", "returns", "specs"}
+    assert training_modules() == {"algorithms", "collection", "cpu", "envs", "errors", "lanes", "matmul", "networks",
+                                  "record", "returns", "rules", "specs"}
+    assert "experiments" not in training_modules()  # the experiments' prose can be reworded without retraining
 
 
 def test_without_the_cache_runs_train_again_and_replace_the_cached_ones(cache):
