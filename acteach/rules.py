@@ -80,7 +80,7 @@ def stops_bootstrapping(spec: ExperimentSpec, terminated, truncated):
         return terminated | truncated
     if spec.quirks.terminal == "terminated":
         return terminated
-    return terminated & False
+    return terminated & False  # "never": False, for one flag or for each of an array
 
 
 def zeroes_chunk_end(spec: ExperimentSpec) -> bool:
