@@ -6,7 +6,8 @@ The modules stand in layers, each importing only from its own and those below it
 :mod:`~acteach.specs` and :mod:`~acteach.experiments` (what a run is, and the essay's
 experiments), :mod:`~acteach.rules` and :mod:`~acteach.returns` (what both agents compute
 alike), :mod:`~acteach.envs`, :mod:`~acteach.cpu`, :mod:`~acteach.record`,
-:mod:`~acteach.results`, :mod:`~acteach.stats`, :mod:`~acteach.errors`. *Agents*:
+:mod:`~acteach.results`, :mod:`~acteach.stats`, :mod:`~acteach.settings`,
+:mod:`~acteach.errors`. *Agents*:
 :mod:`~acteach.a2c`, the readable one (one seed, torch.nn and autograd), and the engine
 the experiments run on, which trains the seeds of an experiment side by side
 (:mod:`~acteach.networks`, :mod:`~acteach.collection`, :mod:`~acteach.lanes`,

@@ -17,7 +17,7 @@ import os
 import warnings
 from pathlib import Path
 
-from . import cpu
+from . import cpu, settings
 from .record import RunResult
 from .specs import ExperimentSpec
 
@@ -109,16 +109,8 @@ def _written_out(node: object) -> str:
     return repr(node)
 
 
-def cache_dir() -> Path:
-    """``$ACTEACH_CACHE``, else ``$XDG_CACHE_HOME/acteach``, else ``~/.cache/acteach``."""
-    if os.environ.get("ACTEACH_CACHE"):
-        return Path(os.environ["ACTEACH_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "acteach"
-
-
 def cache_path(spec: ExperimentSpec, seed: int, directory: Path | None = None) -> Path:
-    directory = cache_dir() if directory is None else directory
+    directory = settings.cache_dir() if directory is None else directory
     return directory / spec.tag / f"{spec.key()}-seed{seed}-{code_version()}.json"
 
 

@@ -8,14 +8,16 @@ import os
 import sys
 from collections.abc import Sequence
 
+from . import settings
 from .errors import ActeachError, SpecError
-from .runner import BOOK_SEEDS, RAY_ADDRESS_VARIABLE, check_seeds
+from .runner import BOOK_SEEDS, check_seeds
 from .experiments import SPECS, VARIANTS, get_spec, valid_tags
 from .specs import ExperimentSpec
 
-QUICK_NOTE = ("With ACTEACH_QUICK=1 in the environment, each experiment's quick version "
-              "is trained instead (a few short epochs, as in the notebooks' quick "
-              "mode): a demonstration, or a test of the command itself.")
+QUICK_NOTE = ("With --quick (or ACTEACH_QUICK=1 in the environment), each "
+              "experiment's quick version is trained instead (a few short epochs, as in "
+              "the notebooks' quick mode): a demonstration, or a test of the command "
+              "itself.")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -24,6 +26,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    _apply_settings(args)
     if getattr(args, "seeds", None) is not None:
         try:
             check_seeds(args.seeds)
@@ -80,6 +83,7 @@ def _parser() -> argparse.ArgumentParser:
     reporting.add_argument("tags", nargs="*", metavar="TAG",
                            help="experiment tags (default: all eight)")
     _add_seed_option(reporting, use="compare")
+    _add_cache_option(reporting)
     reporting.set_defaults(handler=_report)
     _add_sweep_command(commands)
     return parser
@@ -94,7 +98,35 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
                               "(the new runs replace them)"))
     parser.add_argument("--ray", metavar="ADDRESS", default=None,
                         help=("train on the Ray cluster at ADDRESS "
-                              f"(default: ${RAY_ADDRESS_VARIABLE}; else here)"))
+                              f"(default: ${settings.RAY_ADDRESS}; else here)"))
+    parser.add_argument("--quick", action="store_true",
+                        help=f"each experiment's quick version (${settings.QUICK}=1)")
+    parser.add_argument("--replay", action="store_true",
+                        help=("take runs the cache lacks from the book's stored results "
+                              f"(${settings.REPLAY}=1)"))
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction,
+                        default=None,
+                        help=(f"show a progress bar, or not (${settings.PROGRESS}; "
+                              "default: when a person watches)"))
+    _add_cache_option(parser)
+
+
+def _add_cache_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--cache", metavar="DIR", default=None,
+                        help=f"the results cache (${settings.CACHE}; default "
+                             "~/.cache/acteach)")
+
+
+def _apply_settings(args: argparse.Namespace) -> None:
+    """The flags given, as the settings they stand for (:mod:`acteach.settings`), so
+    that the workers this command starts inherit them too."""
+    progress = getattr(args, "progress", None)
+    flags = {settings.QUICK: "1" if getattr(args, "quick", False) else None,
+             settings.REPLAY: "1" if getattr(args, "replay", False) else None,
+             settings.CACHE: getattr(args, "cache", None),
+             settings.PROGRESS: None if progress is None else str(int(progress)),
+             settings.RAY_ADDRESS: getattr(args, "ray", None)}
+    os.environ.update({name: value for name, value in flags.items() if value is not None})
 
 
 def _add_seed_option(parser: argparse.ArgumentParser, use: str = "run") -> None:
@@ -144,10 +176,9 @@ def _list(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
 def _run_specs(args: argparse.Namespace, specs: list[ExperimentSpec]):
     from .runner import run_many
 
-    if os.environ.get("ACTEACH_QUICK") == "1":
+    if settings.quick():
         specs = [spec.quick() for spec in specs]
-    return run_many(specs, args.seeds, use_cache=not args.no_cache, workers=args.workers,
-                    ray_address=args.ray)
+    return run_many(specs, args.seeds, use_cache=not args.no_cache, workers=args.workers)
 
 
 def _run(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
@@ -209,7 +240,7 @@ def _sweep(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
     from .studies import STUDIES, study
     from .sweeps import grid, parse_axis
 
-    quick = os.environ.get("ACTEACH_QUICK") == "1"
+    quick = settings.quick()
     if args.what in STUDIES:
         if args.axes:
             raise SpecError(f"the study {args.what} takes no FIELD=VALUES")
@@ -226,8 +257,7 @@ def _sweep(args: argparse.Namespace, specs: list[ExperimentSpec]) -> int:
               f"= {sweep.runs} runs, {sweep.missing()} to train")
         print("\n".join(point.spec.tag for point in sweep.points))
         return 0
-    results = sweep.run(use_cache=not args.no_cache, workers=args.workers,
-                        ray_address=args.ray)
+    results = sweep.run(use_cache=not args.no_cache, workers=args.workers)
     for experiment in results.values():
         print(experiment.summary_text().splitlines()[0])
     return 0

@@ -4,17 +4,16 @@ CI and the test suite."""
 from __future__ import annotations
 
 import importlib.util
-import os
 import sys
+
+from . import settings
 
 
 def interactive() -> bool:
     """A Jupyter kernel or a terminal; ``ACTEACH_PROGRESS=0`` or ``=1`` overrides
-    the guess."""
-    setting = os.environ.get("ACTEACH_PROGRESS")
-    if setting in ("0", "1"):
-        return setting == "1"
-    return _in_notebook() or sys.stderr.isatty()
+    the guess (:func:`acteach.settings.progress`)."""
+    setting = settings.progress()
+    return (_in_notebook() or sys.stderr.isatty()) if setting is None else setting
 
 
 def _in_notebook() -> bool:

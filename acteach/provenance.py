@@ -29,7 +29,7 @@ import platform
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
-from . import cpu, store
+from . import cpu, settings, store
 from .report import seed_ranges
 from .results import ExperimentResults
 from .experiments import SPECS, VARIANTS
@@ -165,8 +165,8 @@ class HashComparison:
         if self.replayed and len(self.replayed) == self.runs:
             return (f"{_count(self.runs, 'run')} of {_count(experiments, 'experiment')}: "
                     "replayed from the book's stored results "
-                    f"({store.REPLAY_VARIABLE}=1), not trained here;\n"
-                    f"{store.REPLAY_VARIABLE}=0 trains them and compares them "
+                    f"({settings.REPLAY}=1), not trained here;\n"
+                    f"{settings.REPLAY}=0 trains them and compares them "
                     "with the book's.")
         if not self.differing and not self.unrecorded and not self.replayed:
             return (f"{_count(self.runs, 'run')} of {_count(experiments, 'experiment')}: "

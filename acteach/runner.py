@@ -19,7 +19,7 @@ import time
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 
-from . import cpu, store
+from . import cpu, settings, store
 from .cache import cache_run, load_cached, training_code
 from .errors import SpecError
 from .record import RunResult
@@ -30,9 +30,6 @@ BOOK_SEEDS = tuple(range(30))
 """The seeds every conclusion of the book rests on: 30 runs per experiment, enough for
 a success rate's 95% interval to be about +-0.17 wide at worst (the reproduction chapter
 shows the widths)."""
-RAY_ADDRESS_VARIABLE = "ACTEACH_RAY_ADDRESS"
-"""Environment variable: the address of a Ray cluster to train on (what ``--ray`` takes)
-instead of this machine."""
 
 TaskCallback = Callable[[ExperimentSpec, list[int], float], None]
 """Called as each task finishes, with its spec, its seeds and the seconds its worker spent
@@ -68,7 +65,7 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
         raise SpecError("specs must have distinct tags")
     found: dict[tuple[str, int], RunResult] = {}
     todo: list[tuple[ExperimentSpec, int]] = []
-    replay = use_cache and store.replay_enabled()
+    replay = use_cache and settings.replay()
     for spec in specs:
         for seed in seeds:
             cached = load_cached(spec, seed) if use_cache else None
@@ -79,7 +76,7 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
             else:
                 found[spec.tag, seed] = cached
     if todo:
-        address = ray_address or os.environ.get(RAY_ADDRESS_VARIABLE) or None
+        address = ray_address or settings.ray_address()
         for spec, results, seconds in _train_all(todo, workers, progress, address):
             for result in results:
                 found[spec.tag, result.seed] = result

@@ -23,7 +23,6 @@ import functools
 import gzip
 import hashlib
 import json
-import os
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from importlib import resources
@@ -38,9 +37,6 @@ RESULTS_FORMAT = "acteach-stored-runs/1"
 INDEX_FILE = "book_hashes.json"
 RESULTS_FOLDER = "results"
 REGENERATE = "scripts/record_results.py"
-REPLAY_VARIABLE = "ACTEACH_REPLAY"
-
-
 class StoreError(ActeachError, RuntimeError):
     """The stored results are missing, truncated or altered; the message is one line
     naming the file and the fix."""
@@ -50,12 +46,6 @@ def data_dir() -> Path:
     """``acteach/data``, where the index and the stored runs live (in a clone or an
     installed package)."""
     return Path(str(resources.files(__package__).joinpath("data")))
-
-
-def replay_enabled() -> bool:
-    """Whether the runner takes stored runs instead of training them
-    (``ACTEACH_REPLAY=1``)."""
-    return os.environ.get(REPLAY_VARIABLE, "0") not in ("", "0")
 
 
 @functools.cache

@@ -238,7 +238,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no notebooks in {NOTEBOOKS}", file=sys.stderr)
         return 1
     kernel_environment()
-    mode = "stamped cells" if args.stamp_only else "quick" if os.environ.get("ACTEACH_QUICK") == "1" else "full"
+    from acteach import settings  # after the kernels' environment is set
+
+    mode = "stamped cells" if args.stamp_only else "quick" if settings.quick() else "full"
     for path in paths:
         start = time.monotonic()
         changed = execute(path, args.install_ref, args.stamp_only)

@@ -44,7 +44,7 @@ sys.path.insert(0, str(REPO / "scripts"))
 
 import execute_notebooks  # noqa: E402  (the executor of the notebooks, beside this script)
 
-from acteach import cpu, provenance, cache, runner, store  # noqa: E402
+from acteach import cache, cpu, provenance, runner, settings, store  # noqa: E402
 from acteach.record import RunResult  # noqa: E402
 from acteach.specs import ExperimentSpec  # noqa: E402
 
@@ -75,10 +75,10 @@ def execute_all_notebooks(modes: list[str]) -> list[str]:
     """Execute every notebook in each mode, training what it needs; returns the cells that raised. A cell that
     checks the chapter's words against the numbers may fail once the numbers change: the runs after it are still
     trained, and the failure is reported for the text to be rechecked."""
-    os.environ[store.REPLAY_VARIABLE] = "0"
+    os.environ[settings.REPLAY] = "0"
     failures = []
     for mode in modes:
-        os.environ["ACTEACH_QUICK"] = MODES[mode]
+        os.environ[settings.QUICK] = MODES[mode]
         for path in sorted(execute_notebooks.NOTEBOOKS.glob("*.ipynb")):
             print(f"executing {path.name} ({mode}), outputs discarded", flush=True)
             notebook = nbformat.read(path, as_version=4)
@@ -119,7 +119,7 @@ def with_stored_runs(cached: dict[str, tuple[ExperimentSpec, list[RunResult]]]
 
 def check() -> int:
     """Retrain (or take from the cache) every stored run and compare it with the stored one; print the verdict."""
-    os.environ[store.REPLAY_VARIABLE] = "0"
+    os.environ[settings.REPLAY] = "0"
     record = store.index()
     by_seeds: dict[tuple[int, ...], list[ExperimentSpec]] = {}
     for stored in store.stored_files().values():
@@ -187,10 +187,10 @@ def main(argv: list[str] | None = None) -> int:
               "record from the .venv of scripts/setup.sh", file=sys.stderr)
         return 1
     execute_notebooks.kernel_environment()
-    os.environ[store.REPLAY_VARIABLE] = "0"
+    os.environ[settings.REPLAY] = "0"
     runner.run_many(provenance.check_specs(), provenance.CHECK_SEEDS)
     failures = [] if args.no_execute or args.add else execute_all_notebooks(args.modes)
-    cached = cached_runs(cache.cache_dir())
+    cached = cached_runs(settings.cache_dir())
     if args.add:
         if store.index().get("training_code") != cache.training_code():
             print("record_results: the stored results are another training code's; record them all again "

@@ -14,7 +14,7 @@ bash scripts/setup.sh
 export ACTEACH_REPLAY=0  # train, never replay the stored results
 .venv/bin/python -m acteach run BMCSP-A BMCSPN-NoD-A BBSPL-A BSHA-A OSPL-A OSPL3L-A OSHA-A OSTWO-H OSTWO-H-SL
 .venv/bin/python -m acteach report
-ACTEACH_TEST_CACHE=$(.venv/bin/python -c "from acteach.cache import cache_dir; print(cache_dir())") \
+ACTEACH_TEST_CACHE=$(.venv/bin/python -c "from acteach.settings import cache_dir; print(cache_dir())") \
     .venv/bin/python -m pytest --nbval --nbval-current-env --nbval-cell-timeout=7200 notebooks -q -p no:cacheprovider
 .venv/bin/python scripts/record_results.py --check
 ACTEACH_PROGRESS=0 .venv/bin/jupyter-book build . -W --keep-going

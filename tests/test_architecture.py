@@ -9,8 +9,8 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "acteach"
 
 LAYERS = {
-    "foundations": {"errors", "specs", "experiments", "envs", "cpu", "matmul", "progress", "record", "results",
-                    "stats", "returns", "rules"},
+    "foundations": {"errors", "settings", "specs", "experiments", "envs", "cpu", "matmul", "progress", "record",
+                    "results", "stats", "returns", "rules"},
     "agents": {"a2c", "networks", "collection", "lanes", "algorithms"},
     "running": {"cache", "store", "schedule", "cluster", "runner", "sweeps", "studies"},
     "analysis": {"evidence", "original", "reproduction", "report"},

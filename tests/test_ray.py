@@ -16,7 +16,8 @@ import pytest
 from acteach.cache import cache_path, cache_run, load_cached
 from acteach.cli import main
 from acteach.cluster import ClusterError
-from acteach.runner import RAY_ADDRESS_VARIABLE, run_many
+from acteach.runner import run_many
+from acteach.settings import RAY_ADDRESS
 from acteach.experiments import get_spec
 from acteach.sweeps import one_at_a_time
 from tests.fakes import fake_result
@@ -109,7 +110,7 @@ def test_a_sweep_on_a_ray_cluster_computes_what_the_local_workers_compute(cluste
     monkeypatch.setenv("ACTEACH_CACHE", str(tmp_path / "local"))
     here = run_many(specs, sweep.seeds, workers=2, progress=False)
     monkeypatch.setenv("ACTEACH_CACHE", str(tmp_path / "ray"))
-    monkeypatch.setenv(RAY_ADDRESS_VARIABLE, cluster)  # the variable alone sends the runs to the cluster
+    monkeypatch.setenv(RAY_ADDRESS, cluster)  # the variable alone sends the runs to the cluster
     finished = []
     there = run_many(specs, sweep.seeds, progress=False, on_task=lambda spec, seeds, _: finished.append(seeds))
     assert sorted(seed for seeds in finished for seed in seeds) == sorted(list(sweep.seeds) * len(specs))

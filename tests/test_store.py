@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from acteach import provenance, run, store
+from acteach import provenance, run, settings, store
 from acteach.cache import code_version, load_cached, training_code
 from acteach.record import RunResult
 from acteach.experiments import get_spec
@@ -56,7 +56,7 @@ def test_nothing_is_replayed_for_other_training_code_another_seed_or_an_unstored
 
 
 def test_the_runner_replays_only_when_asked(shipped, cache, monkeypatch):
-    monkeypatch.setenv(store.REPLAY_VARIABLE, "1")
+    monkeypatch.setenv(settings.REPLAY, "1")
     replayed = run(SPEC, [0, 1], progress=False)
     assert all(each.replayed for each in replayed.runs)
     assert not list(cache.glob("**/*.json")), "a replayed run is not cached as if trained here"
@@ -90,7 +90,7 @@ def test_a_damaged_index_is_a_one_line_error(shipped):
 
 def test_a_damaged_store_loses_no_run_already_trained(shipped, cache, monkeypatch):
     folder, _ = shipped
-    monkeypatch.setenv(store.REPLAY_VARIABLE, "1")
+    monkeypatch.setenv(settings.REPLAY, "1")
     other = get_spec("BMCSP-A", quick=True)
     run(other, [0], progress=False)  # trained and cached
     (folder / store.RESULTS_FOLDER / f"{SPEC.key()}.json.gz").write_bytes(b"")
