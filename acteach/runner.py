@@ -221,8 +221,11 @@ def _train_in_worker(spec: ExperimentSpec,
 
 
 def _forward_progress(epochs_done, bar, stop: threading.Event) -> None:
-    while not stop.is_set():
+    """Move the workers' epochs onto the bar until told to stop and the queue is empty:
+    the epochs reported just before the last task ended still count."""
+    while True:
         try:
             bar.update(epochs_done.get(timeout=0.1))
         except queue.Empty:
-            continue
+            if stop.is_set():
+                return

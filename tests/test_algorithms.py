@@ -105,6 +105,27 @@ def test_stepping_slots_one_by_one_or_together_plays_the_same_episodes(monkeypat
             assert np.array_equal(getattr(together, name), getattr(one_by_one, name))
 
 
+def test_keeping_some_lanes_keeps_every_slot_of_each_and_the_episodes_go_on_as_before():
+    spec, slots = small("BBSPL-A"), 3
+    net, _, _ = make_agent(spec, [5, 6, 7])
+    whole, cut = Player(spec, 3, slots), Player(spec, 3, slots)
+    for player in (whole, cut):
+        for slot in range(3 * slots):
+            player.start(slot, 5 + slot // slots, slot)
+        player.step(net, list(range(3 * slots)))
+    kept_net, _, _ = keep_lanes(spec, net, *make_agent(spec, [5, 6, 7])[1:], [2, 0], [7, 5])
+    cut.keep_lanes([2, 0])
+    assert cut.lanes == 2 and cut.obs.shape[0] == 2 * slots
+    order = [2 * slots + slot for slot in range(slots)] + list(range(slots))
+    for _ in range(4):  # each kept slot steps on from where it was, as the same slot of the whole player does
+        whole.step(net, list(range(3 * slots)))
+        cut.step(kept_net, list(range(2 * slots)))
+    for kept_slot, slot in enumerate(order):
+        mine, theirs = cut.episode(kept_slot), whole.episode(slot)
+        assert mine.number == theirs.number and np.array_equal(mine.actions, theirs.actions)
+        assert np.array_equal(mine.obs, theirs.obs)
+
+
 def test_an_episode_is_a_copy():
     _, _, _, player = played(small("OSPL-A"), steps=3)
     episode = player.episode(0)

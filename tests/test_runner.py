@@ -134,3 +134,21 @@ def test_finished_tasks_are_reported_with_their_seeds_and_seconds(cache):
     assert all(spec == QUICK and seconds > 0 for spec, _, seconds in reported)
     run_many([QUICK], seeds=[0, 1, 2, 3], on_task=lambda *task: reported.append(task))  # all cached: no task
     assert len(reported) == 2
+
+
+def test_the_progress_forwarder_counts_every_epoch_reported_before_it_stops():
+    import queue
+    import threading
+
+    class Bar:
+        total = 0
+
+        def update(self, epochs):
+            self.total += epochs
+
+    reported, stop, bar = queue.Queue(), threading.Event(), Bar()
+    for epochs in (3, 4, 5):
+        reported.put(epochs)
+    stop.set()  # told to stop with epochs still queued: it drains them first
+    runner._forward_progress(reported, bar, stop)
+    assert bar.total == 12
