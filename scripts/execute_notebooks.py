@@ -6,12 +6,15 @@ Usage (from anywhere)::
     ACTEACH_QUICK=1 python scripts/execute_notebooks.py      # quick versions, for a fast check while writing
     python scripts/execute_notebooks.py notebooks/critic_targets.ipynb   # only some notebooks
     python scripts/execute_notebooks.py --stamp-only         # only (re)write the generated first cells
-    python scripts/execute_notebooks.py --install-ref <commit>   # install cells pinned to a commit, not the tag
+    python scripts/execute_notebooks.py --install-ref <commit>   # install cells pinned to a commit or a tag
+    python scripts/execute_notebooks.py --check-source OWNER/NAME   # can the install cells install, published there?
 
 Every notebook starts with two generated cells, written here before it executes (replacing earlier ones, so
 stamping twice changes nothing): an install cell, which installs acteach from ``repository.url`` of
-``_config.yml`` at the tag ``v<version>`` of ``pyproject.toml`` (or the commit given with ``--install-ref``) where
-acteach is missing, as on Colab, and is silent where it is installed; and the report of
+``_config.yml`` at ``repository.branch``, the branch the launch buttons open the notebooks from (or the commit or
+tag given with ``--install-ref``), where acteach of ``pyproject.toml``'s version is not installed, as on Colab,
+showing pip's progress and naming a source that does not exist in one line, and is silent where it is installed;
+and the report of
 :func:`acteach.provenance.report_environment`. ``ACTEACH_INSTALL_SOURCE`` overrides the install cell's source
 at run time (``git+file:///path/to/clone@<commit>`` installs from a local clone).
 
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
 import time
 import tomllib
@@ -65,9 +69,9 @@ INSTALL_TAG, ENVIRONMENT_TAG = "acteach-install", "acteach-environment"
 """Tags (and cell ids) of the two generated cells; the install cell is also removed from the rendered book."""
 
 INSTALL_CELL = '''\
-# Installs acteach where it is missing (Colab, Binder, a fresh environment); where it is
-# installed, does nothing.
-import importlib.util
+# Installs acteach {version} where it is missing (Colab, Binder, a fresh environment), from
+# the branch this notebook comes from; where acteach {version} is installed, does nothing.
+import importlib.metadata
 import os
 import subprocess
 import sys
@@ -77,6 +81,9 @@ ACTEACH_SOURCE = os.environ.get("ACTEACH_INSTALL_SOURCE",
 NO_NETWORK = ("Could not resolve host", "Failed to establish a new connection",
               "Temporary failure in name resolution", "Network is unreachable",
               "Failed to connect", "Connection refused")
+NO_SUCH_SOURCE = ("Repository not found", "could not read Username",
+                  "does not appear to be a git", "did not match any file(s) known to git",
+                  "couldn't find remote ref")
 
 
 class SetupError(Exception):
@@ -84,22 +91,41 @@ class SetupError(Exception):
         return [f"SetupError: {{self}}"]
 
 
-if importlib.util.find_spec("acteach") is None:
+def installed_version():
+    # the installed distribution's: a folder named acteach is not an install
+    try:
+        return importlib.metadata.version("acteach")
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+if installed_version() != "{version}":
     if not {lowest} <= sys.version_info[:2] <= {highest}:
         raise SetupError("acteach supports Python {supported}; this kernel runs Python "
                          f"{{sys.version.split()[0]}}")
-    print(f"Installing acteach from {{ACTEACH_SOURCE}} ...")
-    pip = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet",
-                          "--retries", "1", ACTEACH_SOURCE],
-                         capture_output=True, text=True)
-    if pip.returncode != 0 and any(sign in pip.stderr for sign in NO_NETWORK):
+    print(f"Installing acteach {version} from {{ACTEACH_SOURCE}} (torch included: minutes) ...")
+    pip = subprocess.Popen([sys.executable, "-m", "pip", "install", "--retries", "1",
+                            "--progress-bar", "off", ACTEACH_SOURCE],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                           env=dict(os.environ, GIT_TERMINAL_PROMPT="0"))  # never ask
+    lines = []
+    for line in pip.stdout:  # pip's progress, a line per package
+        lines.append(line)
+        if line.startswith(("Collecting", "Downloading", "Successfully")):
+            print(line.rstrip(), flush=True)
+    output = "".join(lines)
+    if pip.wait() != 0 and any(sign in output for sign in NO_NETWORK):
         raise SetupError("no network, so acteach could not be downloaded; "
                          "install it by hand where there is one: "
                          f"pip install \\"{{ACTEACH_SOURCE}}\\" "
                          "(or pip install . in a copy of the repository)")
+    if pip.returncode != 0 and any(sign in output for sign in NO_SUCH_SOURCE):
+        raise SetupError(f"{{ACTEACH_SOURCE}} does not exist (the repository, or the "
+                         "branch, tag or commit after @, is missing or private): set "
+                         "ACTEACH_INSTALL_SOURCE to one that exists")
     if pip.returncode != 0:
         raise SetupError(f"pip could not install acteach from {{ACTEACH_SOURCE}}:\\n"
-                         f"{{pip.stderr.strip()}}")
+                         f"{{output.strip()}}")
     importlib.invalidate_caches()'''
 
 ENVIRONMENT_CELL = """\
@@ -132,10 +158,31 @@ def normalise(notebook: nbformat.NotebookNode) -> None:
 
 
 def install_source(ref: str | None = None) -> str:
-    """The install cell's pip requirement: ``git+<repository.url>@<ref>``, the ref defaulting to ``v<version>``."""
+    """The install cell's pip requirement: ``git+<repository.url>@<ref>``, the ref defaulting to
+    ``repository.branch``: the branch the launch buttons open the notebooks from, so that a notebook installs the
+    package of its own branch."""
     config = yaml.safe_load((REPO / "_config.yml").read_text(encoding="utf-8"))
-    project = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]
-    return f"git+{config['repository']['url']}@{ref or 'v' + project['version']}"
+    return f"git+{config['repository']['url']}@{ref or config['repository']['branch']}"
+
+
+def source_problem(url: str, ref: str, expected_url: str | None = None) -> str | None:
+    """Why ``git+<url>@<ref>`` cannot be what the published notebooks install, or None: ``url`` is not the repository
+    the book is published from (``expected_url``), or has no branch or tag ``ref`` (``git ls-remote``)."""
+    if expected_url is not None and url.rstrip("/").removesuffix(".git") != expected_url.rstrip("/"):
+        return (f"_config.yml's repository.url is {url}, but the book is published from {expected_url}: the install "
+                "cells would install another repository's code; set repository.url")
+    listed = subprocess.run(["git", "ls-remote", "--heads", "--tags", url, ref], capture_output=True, text=True,
+                            env=dict(os.environ, GIT_TERMINAL_PROMPT="0"))
+    if listed.returncode != 0:
+        return f"{url} cannot be read ({(listed.stderr.strip().splitlines() or ['git ls-remote failed'])[-1]})"
+    if not listed.stdout.strip():
+        return f"{url} has no branch or tag {ref}: the install cells, which install from it, would fail"
+    return None
+
+
+def version() -> str:
+    """The package's version, as ``pyproject.toml`` states it."""
+    return tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]["version"]
 
 
 def supported_pythons() -> list[str]:
@@ -149,7 +196,7 @@ def stamped_cells(ref: str | None = None) -> list[nbformat.NotebookNode]:
     """The two generated cells every notebook starts with (without outputs)."""
     versions = supported_pythons()
     lowest, highest = (tuple(map(int, version.split("."))) for version in (versions[0], versions[-1]))
-    install = INSTALL_CELL.format(source=install_source(ref), lowest=lowest, highest=highest,
+    install = INSTALL_CELL.format(source=install_source(ref), version=version(), lowest=lowest, highest=highest,
                                   supported=f"{versions[0]} to {versions[-1]}")
     cells = []
     for tag, source, tags in ((INSTALL_TAG, install, [INSTALL_TAG, "remove-cell"]),
@@ -231,8 +278,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--stamp-only", action="store_true",
                         help="only write the generated first cells and their outputs; run nothing else")
     parser.add_argument("--install-ref", metavar="REF",
-                        help="tag or commit the install cells install (default: v<version> of pyproject.toml)")
+                        help="tag or commit the install cells install (default: repository.branch of _config.yml)")
+    parser.add_argument("--check-source", metavar="OWNER/NAME",
+                        help="check that the install cells install from the GitHub repository OWNER/NAME, at a ref "
+                             "it has, and exit")
     args = parser.parse_args(argv)
+    if args.check_source:
+        config = yaml.safe_load((REPO / "_config.yml").read_text(encoding="utf-8"))["repository"]
+        problem = source_problem(config["url"], config["branch"], f"https://github.com/{args.check_source}")
+        print(problem or f"the install cells install from {install_source()}, which exists",
+              file=sys.stderr if problem else sys.stdout)
+        return 1 if problem else 0
     paths = [path.resolve() for path in args.notebooks] or sorted(NOTEBOOKS.glob("*.ipynb"))
     if not paths:
         print(f"no notebooks in {NOTEBOOKS}", file=sys.stderr)

@@ -30,6 +30,7 @@ import shutil
 import subprocess
 import tempfile
 import time
+import tomllib
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
@@ -44,6 +45,7 @@ REPO = Path(__file__).resolve().parents[1]
 FRESH_PYTHON = os.environ.get("ACTEACH_FRESH_PYTHON", "python3.13")
 FRESH_VERSION = "3.13"
 KERNEL = "fresh-runtime"
+PROJECT_VERSION = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["project"]["version"]
 CELL_TIMEOUT = 1200
 CLOSED_PORT_SOURCE = "git+http://127.0.0.1:9/acteach.git"  # port 9 (discard): nothing listens there
 
@@ -162,6 +164,19 @@ def test_without_network_the_install_cell_says_so_in_one_line(runtime):
         f'pip install "{CLOSED_PORT_SOURCE}"')
 
 
+def test_a_source_that_does_not_exist_is_named_in_one_line(runtime):
+    """(Before the notebooks install acteach.) A repository without the branch, tag or commit asked for: the copy of
+    this working tree, at a ref it does not have."""
+    missing = runtime.source.rpartition("@")[0] + "@no-such-ref"
+    notebook = nbformat.v4.new_notebook(cells=[install_cell()])
+    runtime.execute(notebook, missing, allow_errors=True)
+    errors = [output for output in notebook.cells[0].outputs if output.output_type == "error"]
+    assert len(errors) == 1 and len(errors[0].traceback) == 1, notebook.cells[0].outputs
+    assert errors[0].traceback[0] == (
+        f"SetupError: {missing} does not exist (the repository, or the branch, tag or commit after @, is missing or "
+        "private): set ACTEACH_INSTALL_SOURCE to one that exists")
+
+
 def test_every_notebook_runs_start_to_end_after_installing_itself(runtime):
     paths = sorted((REPO / "notebooks").glob("*.ipynb"))
     executed = {}
@@ -182,7 +197,9 @@ def test_every_notebook_runs_start_to_end_after_installing_itself(runtime):
     started, ended = (datetime.fromisoformat(install.metadata.execution[key].replace("Z", "+00:00"))
                       for key in ("iopub.execute_input", "shell.execute_reply"))
     runtime.timings["of which the install cell"] = (ended - started).total_seconds()
-    assert text_of(first, "acteach-install") == f"Installing acteach from {runtime.source} ...\n"
+    shown = text_of(first, "acteach-install").splitlines()
+    assert shown[0] == f"Installing acteach {PROJECT_VERSION} from {runtime.source} (torch included: minutes) ..."
+    assert shown[1].startswith("Collecting") and "acteach" in shown[-1] and shown[-1].startswith("Successfully")
     assert all(text_of(notebook, "acteach-install") == "" for notebook in later), "installed, yet not silent"
     replayed = [name for name, notebook in executed.items() for cell in notebook.cells
                 if "compare_with_book(" in cell.source and "replayed from the book's stored results"

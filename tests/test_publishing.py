@@ -52,13 +52,29 @@ def test_every_notebook_starts_with_the_generated_cells_of_the_repository_settin
     install = code[0].source
     ref = re.search(r'"ACTEACH_INSTALL_SOURCE",\s+"git\+[^"@]+@([^"]+)"', install)
     assert ref, f"{path.name}: the first code cell is not the install cell; run scripts/execute_notebooks.py"
-    assert ref.group(1) in (f"v{PYPROJECT['project']['version']}",) or re.fullmatch(r"[0-9a-f]{40}", ref.group(1))
+    branch = yaml.safe_load((REPO / "_config.yml").read_text(encoding="utf-8"))["repository"]["branch"]
+    assert ref.group(1) == branch or re.fullmatch(r"[0-9a-f]{40}", ref.group(1)), (
+        f"{path.name} installs from {ref.group(1)}, not the branch the launch buttons open ({branch}) or a commit")
     expected = execute_notebooks.stamped_cells(ref.group(1))
     for cell, wanted in zip(code, expected):
         assert (cell.source, cell.metadata.get("tags")) == (wanted.source, wanted.metadata["tags"]), (
             f"{path.name}: cell {wanted.id} differs from what the repository setting gives; "
             "run scripts/execute_notebooks.py --stamp-only")
     assert sum(execute_notebooks.is_stamped(cell) for cell in notebook.cells) == len(expected)
+
+
+def test_a_source_the_published_notebooks_could_not_install_is_named(tmp_path):
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=acteach", "-c", "user.email=acteach@localhost"]
+    for command in (["init", "-q", "-b", "main"], ["commit", "-q", "--allow-empty", "--no-gpg-sign", "-m", "first"]):
+        subprocess.run([*git, *command], check=True)
+    url = f"file://{tmp_path}"
+    assert execute_notebooks.source_problem(url, "main", url) is None
+    assert execute_notebooks.source_problem(url, "v9.9.9") == (
+        f"{url} has no branch or tag v9.9.9: the install cells, which install from it, would fail")
+    assert execute_notebooks.source_problem(url, "main", "https://github.com/someone/else").startswith(
+        f"_config.yml's repository.url is {url}, but the book is published from https://github.com/someone/else")
+    assert execute_notebooks.source_problem(f"file://{tmp_path / 'missing'}", "main").startswith(
+        f"file://{tmp_path / 'missing'} cannot be read")
 
 
 def test_stamping_twice_changes_nothing():

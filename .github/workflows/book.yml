@@ -4,7 +4,8 @@
 # test:       the README's test command (notebooks under nbval replaying the stored results, a sample of those
 #             results retrained bit for bit, unit tests, the Colab-like fresh runtime, the book build and the
 #             browser check); the HTML it built and checked becomes the Pages artifact.
-# deploy:     (pushes to main) publishes that artifact as it is: the published book is the tested book.
+# deploy:     (pushes to main) publishes that artifact as it is: the published book is the tested book, once the
+#             test job has checked that the notebooks' install cells install from this repository.
 # hashes:     on two runner images, whatever CPU each gets (Intel or AMD): trains a cheap subset of runs and writes
 #             the CPU, the math path its libraries report and the verdict into the job summary
 #             (scripts/check_hashes.py). A runner whose bits differ is reported there and as a warning; it does
@@ -61,6 +62,11 @@ jobs:
             _build/screenshots
           if-no-files-found: ignore
           retention-days: 14
+      # The notebooks' install cells install repository.url at repository.branch (_config.yml): a deploy whose
+      # cells would install another repository, or a branch that does not exist, fails here.
+      - name: The install cells install from this repository, at a branch it has
+        if: github.event_name == 'push' && github.ref == 'refs/heads/main'
+        run: .venv/bin/python scripts/execute_notebooks.py --check-source "$GITHUB_REPOSITORY"
       - name: Hand the tested book to the deploy job
         if: github.event_name == 'push' && github.ref == 'refs/heads/main'
         uses: actions/upload-pages-artifact@v5
