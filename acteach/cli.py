@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Sequence
 
@@ -26,15 +25,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    _apply_settings(args)
     if getattr(args, "seeds", None) is not None:
         try:
             check_seeds(args.seeds)
         except SpecError as error:
             args.seed_parser.error(str(error))
     try:
-        specs = [get_spec(tag) for tag in getattr(args, "tags", None) or []]
-        return args.handler(args, specs)
+        with settings.overridden(_flag_settings(args)):
+            specs = [get_spec(tag) for tag in getattr(args, "tags", None) or []]
+            return args.handler(args, specs)
     except ActeachError as error:
         print(f"acteach: error: {error}", file=sys.stderr)
         return 2
@@ -117,16 +116,15 @@ def _add_cache_option(parser: argparse.ArgumentParser) -> None:
                              "~/.cache/acteach)")
 
 
-def _apply_settings(args: argparse.Namespace) -> None:
-    """The flags given, as the settings they stand for (:mod:`acteach.settings`), so
-    that the workers this command starts inherit them too."""
+def _flag_settings(args: argparse.Namespace) -> dict[str, str | None]:
+    """The flags given, as the settings they stand for (:mod:`acteach.settings`), which
+    the command and the workers it starts then see; None where a flag was not given."""
     progress = getattr(args, "progress", None)
-    flags = {settings.QUICK: "1" if getattr(args, "quick", False) else None,
-             settings.REPLAY: "1" if getattr(args, "replay", False) else None,
-             settings.CACHE: getattr(args, "cache", None),
-             settings.PROGRESS: None if progress is None else str(int(progress)),
-             settings.RAY_ADDRESS: getattr(args, "ray", None)}
-    os.environ.update({name: value for name, value in flags.items() if value is not None})
+    return {settings.QUICK: "1" if getattr(args, "quick", False) else None,
+            settings.REPLAY: "1" if getattr(args, "replay", False) else None,
+            settings.CACHE: getattr(args, "cache", None),
+            settings.PROGRESS: None if progress is None else str(int(progress)),
+            settings.RAY_ADDRESS: getattr(args, "ray", None)}
 
 
 def _add_seed_option(parser: argparse.ArgumentParser, use: str = "run") -> None:

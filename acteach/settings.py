@@ -18,7 +18,9 @@ line's flags of the same names set them for its own run.
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 QUICK = "ACTEACH_QUICK"
@@ -57,3 +59,20 @@ def progress() -> bool | None:
 def ray_address() -> str | None:
     """The Ray cluster to train on (``ACTEACH_RAY_ADDRESS``), or None for this machine."""
     return os.environ.get(RAY_ADDRESS) or None
+
+
+@contextlib.contextmanager
+def overridden(values: Mapping[str, str | None]) -> Iterator[None]:
+    """Within the block, each variable of ``values`` set to its value (None leaves it as
+    it is), for this process and those it starts; afterwards, as they were."""
+    given = {name: value for name, value in values.items() if value is not None}
+    saved = {name: os.environ.get(name) for name in given}
+    os.environ.update(given)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
