@@ -1,5 +1,6 @@
 """How much a comparison of runs can show: equivalence within a margin fixed in advance,
-tests pooled over several experiments, and the power of each kind of test.
+tests pooled over several experiments, the power of each kind of test, and whole
+distributions compared (the probability of improvement and performance profiles).
 
 A test that does not reject shows no difference; it does not show agreement. Agreement
 is shown by an equivalence test: the difference is declared within ``margin`` at level
@@ -203,3 +204,43 @@ def shift_equivalence_power(values: Sequence[float], size_a: int, size_b: int,
 def _binomial(successes: int, trials: int, rate: float) -> float:
     failures = trials - successes
     return math.comb(trials, successes) * rate**successes * (1 - rate)**failures
+
+
+def probability_of_improvement(first: Sequence[float], second: Sequence[float],
+                               confidence: float = 0.95, resamples: int = 10_000,
+                               seed: int = 0) -> tuple[float, float, float]:
+    """P(X > Y) + P(X = Y) / 2 for a value X of ``first`` and Y of ``second``: the
+    probability of improvement of Agarwal et al. (2021), which is U / (n m) of the
+    Mann-Whitney test. With a percentile-bootstrap interval that resamples each group
+    apart (stratified), drawn with ``seed``."""
+    first, second = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
+    generator = np.random.default_rng(seed)
+    draws = [values[generator.integers(0, len(values), size=(resamples, len(values)))]
+             for values in (first, second)]
+    low, high = _tails(_share_beaten(*draws), confidence)
+    return float(_share_beaten(first[None], second[None])[0]), float(low), float(high)
+
+
+def _share_beaten(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Row by row, the share of the pairs (x, y) with x > y, ties counting one half."""
+    difference = first[:, :, None] - second[:, None, :]
+    return ((difference > 0) + 0.5 * (difference == 0)).mean(axis=(1, 2))
+
+
+def performance_profile(values: Sequence[float], thresholds: Sequence[float],
+                        confidence: float = 0.95, resamples: int = 10_000,
+                        seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The share of the runs whose score exceeds each threshold (the run-score
+    distribution of Agarwal et al. 2021), and a pointwise percentile-bootstrap band over
+    the runs, drawn with ``seed``."""
+    values = np.asarray(values, dtype=float)
+    thresholds = np.asarray(thresholds, dtype=float)
+    generator = np.random.default_rng(seed)
+    draws = values[generator.integers(0, len(values), size=(resamples, len(values)))]
+    low, high = _tails((draws[:, :, None] > thresholds).mean(axis=1), confidence)
+    return (values[:, None] > thresholds).mean(axis=0), low, high
+
+
+def _tails(resampled: np.ndarray, confidence: float) -> np.ndarray:
+    tail = (1.0 - confidence) / 2.0
+    return np.quantile(resampled, [tail, 1.0 - tail], axis=0)

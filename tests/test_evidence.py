@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from acteach.evidence import (Equivalence, cochran_mantel_haenszel, fisher_power, narrowest_rate_margin,
-                              rank_test_power, rate_equivalence, rate_equivalence_power, shift_equivalence,
-                              shift_equivalence_power, shift_for_power, van_elteren)
-from acteach.stats import fisher_exact, hodges_lehmann
+                              performance_profile, probability_of_improvement, rank_test_power, rate_equivalence,
+                              rate_equivalence_power, shift_equivalence, shift_equivalence_power, shift_for_power,
+                              van_elteren)
+from acteach.stats import fisher_exact, hodges_lehmann, mann_whitney
 
 OURS = [200.0, 200.0, 199.4, 195.3, 188.6, 141.5, 200.0, 197.9]
 THEIRS = [199.8, 200.0, 198.7, 196.4, 199.9]
@@ -83,3 +84,30 @@ def test_shift_equivalence_power_of_identical_codes():
     spread = np.random.default_rng(0).normal(190, 5, 30)
     assert shift_equivalence_power(spread, 30, 5, 10.0) > shift_equivalence_power(spread, 30, 5, 5.0)
     assert shift_equivalence_power(spread, 1, 5, 10.0) == 0.0  # one run against five: no interval
+
+
+def test_the_probability_of_improvement_is_mann_whitneys_u_over_all_pairs():
+    generator = np.random.default_rng(3)
+    for _ in range(20):
+        first, second = generator.integers(0, 6, 30).astype(float), generator.integers(0, 6, 5).astype(float)
+        estimate, low, high = probability_of_improvement(first, second, resamples=2000)
+        assert estimate == pytest.approx(mann_whitney(first, second)[0] / (30 * 5))
+        assert low <= estimate <= high
+    assert probability_of_improvement([1.0, 2.0], [1.0, 2.0]) == (0.5, 0.0, 1.0)  # either side may draw [1, 1]
+    assert probability_of_improvement([5.0, 6.0], [1.0, 2.0]) == (1.0, 1.0, 1.0)
+
+
+def test_its_interval_resamples_both_groups():
+    # a single value on one side: only the other side's resampling moves the estimate
+    spread = probability_of_improvement([1.0, 2.0, 3.0, 4.0], [2.5], resamples=4000)
+    assert spread[0] == 0.5 and spread[1] < 0.5 < spread[2]
+    fixed = probability_of_improvement([3.0], [1.0, 2.0, 4.0, 5.0], resamples=4000)
+    assert fixed[0] == 0.5 and fixed[1] < 0.5 < fixed[2]
+
+
+def test_a_performance_profile_is_the_share_above_each_threshold_with_a_band():
+    values = np.array([10.0, 50.0, 50.0, 120.0, 200.0])
+    share, low, high = performance_profile(values, [0.0, 10.0, 50.0, 199.0, 200.0], resamples=3000)
+    assert share.tolist() == [1.0, 0.8, 0.4, 0.2, 0.0]
+    assert np.all(low <= share) and np.all(share <= high) and np.all(np.diff(share) <= 0)
+    assert (low[0], high[0], low[-1], high[-1]) == (1.0, 1.0, 0.0, 0.0)
