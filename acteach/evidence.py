@@ -227,6 +227,12 @@ def _share_beaten(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return ((difference > 0) + 0.5 * (difference == 0)).mean(axis=(1, 2))
 
 
+def share_above(values: Sequence[float], thresholds: Sequence[float]) -> np.ndarray:
+    """The share of ``values`` above each threshold, along the last axis of ``values``."""
+    values = np.asarray(values, dtype=float)
+    return (values[..., :, None] > np.asarray(thresholds, dtype=float)).mean(axis=-2)
+
+
 def performance_profile(values: Sequence[float], thresholds: Sequence[float],
                         confidence: float = 0.95, resamples: int = 10_000,
                         seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -234,11 +240,10 @@ def performance_profile(values: Sequence[float], thresholds: Sequence[float],
     distribution of Agarwal et al. 2021), and a pointwise percentile-bootstrap band over
     the runs, drawn with ``seed``."""
     values = np.asarray(values, dtype=float)
-    thresholds = np.asarray(thresholds, dtype=float)
     generator = np.random.default_rng(seed)
     draws = values[generator.integers(0, len(values), size=(resamples, len(values)))]
-    low, high = _tails((draws[:, :, None] > thresholds).mean(axis=1), confidence)
-    return (values[:, None] > thresholds).mean(axis=0), low, high
+    low, high = _tails(share_above(draws, thresholds), confidence)
+    return share_above(values, thresholds), low, high
 
 
 def _tails(resampled: np.ndarray, confidence: float) -> np.ndarray:

@@ -1,5 +1,6 @@
 """Learning curves: thin per-seed lines, and the mean over seeds with a 95% bootstrap
-band; the book's runs against the 2019 runs."""
+band; the book's runs against the 2019 runs, curve by curve and as whole distributions
+of final returns."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.ticker import EngFormatter
 
+from .evidence import performance_profile, share_above
 from .record import SOLVED
 from .report import ESSAY_SUCCESSES, GROUP_SIZE, group_successes
 from .results import ExperimentResults
@@ -265,5 +267,36 @@ def plot_forest(rows: Sequence[str],
         axis.set_xlabel(label)
     if any(legend):
         _legend(axes, own_figure, "small")
+    figure.tight_layout()
+    return figure
+
+
+def plot_profiles(rows: Sequence[tuple[str, Sequence[float], Sequence[float]]],
+                  thresholds: Sequence[float], columns: int = 4):
+    """Performance profiles, one panel per experiment: the share of the book's runs whose
+    score exceeds each threshold with its 95% bootstrap band, and the 2019 runs' share as
+    a step line. ``rows`` are (tag, the book's scores, the 2019 scores). Returns the
+    figure."""
+    count = len(rows)
+    figure, axes = plt.subplots(-(-count // columns), columns, sharex=True, sharey=True,
+                                figsize=(2.9 * columns, 2.5 * -(-count // columns)),
+                                squeeze=False)
+    for axis, (tag, ours, theirs) in zip(axes.flat, rows):
+        share, low, high = performance_profile(ours, thresholds)
+        axis.fill_between(thresholds, low, high, color="0.8", step="post",
+                          label="95% bootstrap band")
+        axis.step(thresholds, share, where="post", color="black",
+                  label=f"the book's {len(ours)} runs")
+        axis.step(thresholds, share_above(theirs, thresholds),
+                  where="post", color="tab:red", label=f"{len(theirs)} 2019 runs")
+        axis.axvline(SOLVED, color="tab:green", linestyle="--", linewidth=0.8)
+        axis.set_title(tag, fontsize="medium")
+    for axis in axes.flat[count:]:
+        axis.set_visible(False)
+    for axis in axes[-1]:
+        axis.set_xlabel("final return above")
+    for axis in axes[:, 0]:
+        axis.set_ylabel("share of runs")
+    axes.flat[0].legend(fontsize="x-small", loc="lower left")
     figure.tight_layout()
     return figure

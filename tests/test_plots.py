@@ -9,7 +9,7 @@ import pytest  # noqa: E402
 
 from acteach.original import load_2019_all  # noqa: E402
 from acteach.plots import (mean_band, metric_matrix, plot_against_2019, plot_comparison,  # noqa: E402
-                           plot_experiment, plot_five_seeds, plot_forest, run_band)
+                           plot_experiment, plot_five_seeds, plot_forest, plot_profiles, run_band)
 from acteach.results import ExperimentResults  # noqa: E402
 from acteach.experiments import get_spec  # noqa: E402
 from tests.fakes import run_with  # noqa: E402
@@ -110,3 +110,13 @@ def test_plot_forest_in_a_grid_names_the_rows_beside_each_row_of_panels():
              for axis in grid.flat]
     assert named == [True, False, True, False]
     plt.close(figure)
+
+
+def test_plot_profiles_draws_a_panel_per_experiment_with_both_codes_runs():
+    rows = [("BMCSP-A", np.linspace(20, 200, 30), np.array([150.0, 180, 195, 199, 200])),
+            ("OSPL-A", np.full(30, 9.4), np.array([9.4, 12, 30, 40, 200]))]
+    figure = plot_profiles(rows, np.linspace(0, 200, 101), columns=2)
+    first, second = figure.axes
+    assert (first.get_title(), second.get_title()) == ("BMCSP-A", "OSPL-A")
+    assert [line.get_label() for line in first.get_lines()][:2] == ["the book's 30 runs", "5 2019 runs"]
+    matplotlib.pyplot.close(figure)
