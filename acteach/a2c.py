@@ -328,9 +328,10 @@ def train_batch(spec: ExperimentSpec, seed: int) -> RunResult:
         batch, episodes = collect_batch(env, agent, spec, seed, first_episode=played)
         played += len(episodes)
         # 2.-5. evaluate A, improve pi, fit V (in the order of quirks.update_order)
-        losses = update(agent, actor_optimizer, critic_optimizer, batch, spec)
+        actor_loss, critic_loss = update(agent, actor_optimizer, critic_optimizer,
+                                         batch, spec)
         running = log.epoch([sum(t.reward for t in episode) for episode in episodes],
-                            *losses, steps=sum(map(len, episodes)))
+                            actor_loss, critic_loss, steps=sum(map(len, episodes)))
     log.finish(flat_parameters(agent).numpy())
     return log.result()
 
@@ -359,8 +360,8 @@ def train_online(spec: ExperimentSpec, seed: int) -> RunResult:
             steps += len(episode)
             played += 1
         # the epoch logs its updates' mean losses
-        running = log.epoch(returns, *(sum(column) / len(losses)
-                                       for column in zip(*losses)), steps)
+        actor_loss, critic_loss = (sum(column) / len(losses) for column in zip(*losses))
+        running = log.epoch(returns, actor_loss, critic_loss, steps)
     log.finish(flat_parameters(agent).numpy())
     return log.result()
 
