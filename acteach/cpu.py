@@ -103,13 +103,18 @@ def pin_this_process() -> None:
         os.environ.setdefault(name, value)
 
 
-@contextlib.contextmanager
-def pinned_environment() -> Iterator[None]:
+def pinned_environment() -> contextlib.AbstractContextManager[None]:
     """Within the block, processes started from here inherit
     :func:`worker_environment`."""
-    environment = worker_environment()
-    saved = {name: os.environ.get(name) for name in environment}
-    os.environ.update(environment)
+    return environment_set(worker_environment())
+
+
+@contextlib.contextmanager
+def environment_set(values: dict[str, str]) -> Iterator[None]:
+    """Within the block, the environment variables ``values`` set, for this process and
+    those it starts; afterwards, each as it was (unset if it was)."""
+    saved = {name: os.environ.get(name) for name in values}
+    os.environ.update(values)
     try:
         yield
     finally:

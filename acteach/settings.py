@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from pathlib import Path
+
+from . import cpu
 
 QUICK = "ACTEACH_QUICK"
 CACHE = "ACTEACH_CACHE"
@@ -61,18 +63,9 @@ def ray_address() -> str | None:
     return os.environ.get(RAY_ADDRESS) or None
 
 
-@contextlib.contextmanager
-def overridden(values: Mapping[str, str | None]) -> Iterator[None]:
+def overridden(values: Mapping[str, str | None]
+               ) -> contextlib.AbstractContextManager[None]:
     """Within the block, each variable of ``values`` set to its value (None leaves it as
     it is), for this process and those it starts; afterwards, as they were."""
-    given = {name: value for name, value in values.items() if value is not None}
-    saved = {name: os.environ.get(name) for name in given}
-    os.environ.update(given)
-    try:
-        yield
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
+    return cpu.environment_set({name: value for name, value in values.items()
+                                if value is not None})
