@@ -77,12 +77,14 @@ def _parser() -> argparse.ArgumentParser:
 
     reporting = commands.add_parser(
         "report", help="compare the cached runs with the 2019 runs (trains nothing)",
-        description=("Compare each experiment's cached runs with its five 2019 runs, "
+        description=("Compare each experiment's cached runs (with --replay, the book's "
+                     "stored runs where the cache lacks them) with its five 2019 runs, "
                      "with tests, and show how five seeds at a time vary."))
     reporting.add_argument("tags", nargs="*", metavar="TAG",
                            help="experiment tags (default: all eight)")
     _add_seed_option(reporting, use="compare")
     _add_cache_option(reporting)
+    _add_replay_option(reporting)
     reporting.set_defaults(handler=_report)
     _add_sweep_command(commands)
     return parser
@@ -100,14 +102,18 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
                               f"(default: ${settings.RAY_ADDRESS}; else here)"))
     parser.add_argument("--quick", action="store_true",
                         help=f"each experiment's quick version (${settings.QUICK}=1)")
-    parser.add_argument("--replay", action="store_true",
-                        help=("take runs the cache lacks from the book's stored results "
-                              f"(${settings.REPLAY}=1)"))
+    _add_replay_option(parser)
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction,
                         default=None,
                         help=(f"show a progress bar, or not (${settings.PROGRESS}; "
                               "default: when a person watches)"))
     _add_cache_option(parser)
+
+
+def _add_replay_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--replay", action="store_true",
+                        help=("take runs the cache lacks from the book's stored results "
+                              f"(${settings.REPLAY}=1)"))
 
 
 def _add_cache_option(parser: argparse.ArgumentParser) -> None:

@@ -17,8 +17,7 @@ from .original import load_2019_all
 from .reproduction import (QUANTITIES, RATE_MARGIN, RETURN_MARGIN, Comparison, compare,
                            pooled, verdicts)
 from .results import ExperimentResults
-from .cache import load_cached
-from .runner import BOOK_SEEDS
+from .runner import BOOK_SEEDS, finished_run
 from .experiments import SPECS
 from .specs import ExperimentSpec
 
@@ -224,10 +223,11 @@ class MissingRunsError(ActeachError, ValueError):
 
 def cached_results(specs: Sequence[ExperimentSpec], seeds: Sequence[int]
                    ) -> dict[str, ExperimentResults]:
-    """The runs of ``specs`` x ``seeds`` from the results cache, without training
-    anything, or :class:`MissingRunsError` naming every missing run and the command that
-    trains them."""
-    runs = {spec.tag: [load_cached(spec, seed) for seed in seeds] for spec in specs}
+    """The runs of ``specs`` x ``seeds`` from the results cache (or, with
+    ``ACTEACH_REPLAY=1``, the book's stored results: :func:`acteach.runner.finished_run`),
+    without training anything, or :class:`MissingRunsError` naming every missing run and
+    the command that trains them."""
+    runs = {spec.tag: [finished_run(spec, seed) for seed in seeds] for spec in specs}
     missing = {tag: [seed for seed, run in zip(seeds, found) if run is None]
                for tag, found in runs.items()}
     missing = {tag: absent for tag, absent in missing.items() if absent}

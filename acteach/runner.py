@@ -65,12 +65,9 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
         raise SpecError("specs must have distinct tags")
     found: dict[tuple[str, int], RunResult] = {}
     todo: list[tuple[ExperimentSpec, int]] = []
-    replay = use_cache and settings.replay()
     for spec in specs:
         for seed in seeds:
-            cached = load_cached(spec, seed) if use_cache else None
-            if cached is None and replay:
-                cached = store.stored_run(spec, seed, training_code())
+            cached = finished_run(spec, seed) if use_cache else None
             if cached is None:
                 todo.append((spec, seed))
             else:
@@ -85,6 +82,15 @@ def run_many(specs: Sequence[ExperimentSpec], seeds: Iterable[int] = BOOK_SEEDS,
                 on_task(spec, [result.seed for result in results], seconds)
     return {spec.tag: ExperimentResults(spec, [found[spec.tag, seed] for seed in seeds])
             for spec in specs}
+
+
+def finished_run(spec: ExperimentSpec, seed: int) -> RunResult | None:
+    """The run of ``spec`` and ``seed`` that needs no training: the cached one, else, with
+    ``ACTEACH_REPLAY=1``, the book's stored one; None when there is neither."""
+    found = load_cached(spec, seed)
+    if found is None and settings.replay():
+        found = store.stored_run(spec, seed, training_code())
+    return found
 
 
 def _keep(spec: ExperimentSpec, result: RunResult) -> None:

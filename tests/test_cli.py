@@ -98,6 +98,13 @@ def test_report_before_the_runs_exist_names_them_and_exits_2(cache):
     assert not cache.exists()  # nothing was trained
 
 
+def test_report_with_replay_reads_the_stored_runs_the_cache_lacks(cache, capsys):
+    assert main(["report", "BSHA-A", "--replay", "--seeds", "0", "1", "2", "3", "4"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1] == "BSHA-A" and lines[3].split()[0] == "solved"
+    assert not cache.exists()  # nothing was trained, nothing cached
+
+
 def test_report_prints_the_table_from_the_cache(cache, capsys):
     spec = get_spec("BSHA-A")
     for seed in range(5):
