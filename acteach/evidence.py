@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .stats import (fisher_exact, hodges_lehmann, midranks, newcombe_interval,
-                    shift_interval, u_distribution)
+                    percentile_bounds, resamples_of, shift_interval, u_distribution)
 
 ALPHA = 0.05
 """The level of every test: a family's error rate for "differs" (after Holm's
@@ -215,9 +215,8 @@ def probability_of_improvement(first: Sequence[float], second: Sequence[float],
     apart (stratified), drawn with ``seed``."""
     first, second = np.asarray(first, dtype=float), np.asarray(second, dtype=float)
     generator = np.random.default_rng(seed)
-    draws = [values[generator.integers(0, len(values), size=(resamples, len(values)))]
-             for values in (first, second)]
-    low, high = _tails(_share_beaten(*draws), confidence)
+    draws = [resamples_of(values, resamples, generator) for values in (first, second)]
+    low, high = percentile_bounds(_share_beaten(*draws), confidence)
     return float(_share_beaten(first[None], second[None])[0]), float(low), float(high)
 
 
@@ -241,11 +240,6 @@ def performance_profile(values: Sequence[float], thresholds: Sequence[float],
     the runs, drawn with ``seed``."""
     values = np.asarray(values, dtype=float)
     generator = np.random.default_rng(seed)
-    draws = values[generator.integers(0, len(values), size=(resamples, len(values)))]
-    low, high = _tails(share_above(draws, thresholds), confidence)
+    draws = resamples_of(values, resamples, generator)
+    low, high = percentile_bounds(share_above(draws, thresholds), confidence)
     return share_above(values, thresholds), low, high
-
-
-def _tails(resampled: np.ndarray, confidence: float) -> np.ndarray:
-    tail = (1.0 - confidence) / 2.0
-    return np.quantile(resampled, [tail, 1.0 - tail], axis=0)

@@ -15,6 +15,7 @@ from .evidence import performance_profile, share_above
 from .record import SOLVED
 from .report import ESSAY_SUCCESSES, GROUP_SIZE, group_successes
 from .results import ExperimentResults
+from .stats import resamples_of
 
 METRICS = {"average_return": "average return", "actor_loss": "actor loss",
            "critic_loss": "critic loss"}
@@ -56,12 +57,11 @@ def mean_band(matrix: np.ndarray, confidence: float = 0.95, resamples: int = 200
               seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-epoch mean over seeds and a percentile-bootstrap interval of that mean
     (resampling seeds)."""
-    draws = np.random.default_rng(seed).integers(0, matrix.shape[0],
-                                                 size=(resamples, matrix.shape[0]))
+    draws = resamples_of(matrix, resamples, np.random.default_rng(seed))
     with warnings.catch_warnings():
         # epochs that no seed reached are NaN, as intended
         warnings.simplefilter("ignore", RuntimeWarning)
-        means = np.nanmean(matrix[draws], axis=1)
+        means = np.nanmean(draws, axis=1)
         tail = (1.0 - confidence) / 2.0
         low, high = np.nanquantile(means, [tail, 1.0 - tail], axis=0)
         return np.nanmean(matrix, axis=0), low, high

@@ -34,25 +34,24 @@ def bootstrap_interval(values: np.ndarray, statistic, confidence: float = 0.95,
     :func:`interquartile_mean`, ``np.mean`` and ``np.median`` do.
     """
     values = np.asarray(values, dtype=float)
-    resampled = _resampled(values, statistic, resamples, np.random.default_rng(seed))
-    low, high = _percentiles(resampled, confidence)
-    return float(statistic(values)), low, high
+    draws = resamples_of(values, resamples, np.random.default_rng(seed))
+    low, high = percentile_bounds(statistic(draws, axis=-1), confidence)
+    return float(statistic(values)), float(low), float(high)
 
 
-def _resampled(values: np.ndarray, statistic, resamples: int,
-               generator: np.random.Generator) -> np.ndarray:
-    """The statistic of ``resamples`` draws of ``len(values)`` values with replacement,
-    one per row."""
+def resamples_of(values: np.ndarray, count: int,
+                 generator: np.random.Generator) -> np.ndarray:
+    """``count`` draws of ``len(values)`` values with replacement, one per row."""
     if len(values) == 0:
         raise ValueError("cannot resample an empty set of values")
-    draws = values[generator.integers(0, len(values), size=(resamples, len(values)))]
-    return statistic(draws, axis=-1)
+    return values[generator.integers(0, len(values), size=(count, len(values)))]
 
 
-def _percentiles(resampled: np.ndarray, confidence: float) -> tuple[float, float]:
+def percentile_bounds(resampled: np.ndarray, confidence: float) -> np.ndarray:
+    """The two percentiles that cut ``(1 - confidence) / 2`` off each tail of the
+    resampled statistics (along the first axis)."""
     tail = (1.0 - confidence) / 2.0
-    low, high = np.quantile(resampled, [tail, 1.0 - tail])
-    return float(low), float(high)
+    return np.quantile(resampled, [tail, 1.0 - tail], axis=0)
 
 
 def wilson_interval(successes: int, trials: int,
